@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import errno
-import json
 import math
 import re
 import sys
@@ -14,42 +13,16 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .._json import dumps, to_jsonable
+
 __all__ = ["run_command", "emit", "to_jsonable", "progress", "compile_notice", "input_path", "one_line", "int_in",
            "finite_float"]
-
-
-def to_jsonable(obj: Any) -> Any:
-    """Convert numpy scalars/arrays, paths and dataclasses to JSON types; NaN/inf become None."""
-    try:
-        import numpy as np
-    except ImportError:  # pragma: no cover
-        np = None  # type: ignore[assignment]
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [to_jsonable(v) for v in obj]
-    if np is not None:
-        if isinstance(obj, np.ndarray):
-            return to_jsonable(obj.tolist())
-        if isinstance(obj, np.bool_):
-            return bool(obj)
-        if isinstance(obj, np.integer):
-            return int(obj)
-        if isinstance(obj, np.floating):
-            obj = float(obj)
-    if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
-    if isinstance(obj, Path):
-        return str(obj)
-    if hasattr(obj, "to_dict"):
-        return to_jsonable(obj.to_dict())
-    return obj
 
 
 def emit(args: argparse.Namespace, payload: dict[str, Any], human: str | Callable[[], str]) -> None:
     """Print ``payload`` as one JSON object when ``--json`` was given, else ``human`` text."""
     if getattr(args, "json", False):
-        sys.stdout.write(json.dumps(to_jsonable(payload), allow_nan=False, sort_keys=False) + "\n")
+        sys.stdout.write(dumps(payload) + "\n")
     else:
         text = human() if callable(human) else human
         if text:

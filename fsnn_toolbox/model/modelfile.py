@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +42,7 @@ import numpy as np
 
 from .._files import write_text_atomic
 from .._inputs import CONFIG_MAX_BYTES, regular_input
+from .._json import dumps, to_jsonable
 from .._parse import loads_json
 from .._repr import short_repr
 from .._version import __version__
@@ -65,25 +65,6 @@ _REQUIRED = (
     "estimator",
     "content_sha256",
 )
-
-
-def _clean(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _clean(obj.tolist())
-    if isinstance(obj, (np.floating, float)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if hasattr(obj, "to_dict"):
-        return _clean(obj.to_dict())
-    return obj
 
 
 def _digest(doc: dict[str, Any]) -> str:
@@ -204,7 +185,7 @@ def model_to_dict(
     }
     if identification:
         doc["identification"] = identification
-    doc = _clean(doc)
+    doc = to_jsonable(doc)
     doc["content_sha256"] = _digest(doc)
     return doc
 
@@ -228,7 +209,7 @@ def save_model(model: FSNNRegressor, path: str | os.PathLike[str], **info: Any) 
         The document written.
     """
     doc = model_to_dict(model, **info)
-    write_text_atomic(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    write_text_atomic(path, dumps(doc, indent=1) + "\n")
     return doc
 
 

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from .._files import write_bytes_atomic, write_text_atomic
+from .._json import to_jsonable
 from .._repr import short_repr
 from ..errors import ConfigError, MissingExtraError, ParameterError
 from .spec import SweepSpec
@@ -519,25 +520,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
     write_frame(runs, runs_path, fmt)
     summary = summarize(runs, spec)
     summary_path = store.dir / "summary.json"
-    write_text_atomic(summary_path, json.dumps(_jsonable(summary.to_dict()), indent=2, allow_nan=False) + "\n")
+    write_text_atomic(summary_path, json.dumps(to_jsonable(summary.to_dict()), indent=2, allow_nan=False) + "\n")
     el = _time.perf_counter() - t0
     return SweepResult(spec=spec, runs=runs, summary=summary, folder=store.dir, runs_path=runs_path,
                        summary_path=summary_path, chunks_run=len(todo), chunks_reused=reused,
                        scheduler=desc, elapsed_s=el, runs_per_s=done / el if el > 0 else math.nan)
 
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    return obj
