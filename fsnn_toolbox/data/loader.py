@@ -48,7 +48,6 @@ from __future__ import annotations
 import codecs
 import csv
 import os
-import re
 import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
@@ -252,6 +251,17 @@ def _field_count(text: str) -> int:
     return len(next(csv.reader([text]), []))
 
 
+def _raise_long_line(path: Path, label: str, n: int) -> None:
+    """Raise naming the first data line with more than ``n`` fields (if there is one)."""
+    with open(path, "rb") as fh:
+        for k, raw in enumerate(fh, start=1):
+            if k == 1:
+                continue
+            cnt = _field_count(raw.decode("utf-8", errors="replace").rstrip("\r\n"))
+            if cnt > n:
+                raise _fail(label, f"line {k} has {cnt} fields, expected {n} (as in the header)")
+
+
 def _read_frame(path: Path, label: str, info: _FileInfo) -> Any:
     import pandas as pd
 
@@ -277,23 +287,15 @@ def _read_frame(path: Path, label: str, info: _FileInfo) -> Any:
     except pd.errors.EmptyDataError:
         raise _fail(label, "is empty (expected a header line and data rows)") from None
     except pd.errors.ParserError as exc:
-        m = re.search(r"Expected (\d+) fields in line (\d+), saw (\d+)", str(exc))
-        if m:
-            raise _fail(label, f"line {m.group(2)} has {m.group(3)} fields, expected "
-                               f"{m.group(1)} (as in the header)") from None
+        # a row with more fields than an earlier one: the line is found by scanning the
+        # file, not by reading pandas' message
+        _raise_long_line(path, label, n)
         raise _fail(label, f"is not a well-formed CSV file ({str(exc).strip()})") from None
     except UnicodeDecodeError as exc:  # pragma: no cover - caught by _scan
         raise _fail(label, f"is not UTF-8 text ({exc.reason})") from None
     if frame is None:
         # pandas only warned: some rows have more fields than the header; find the first
-        with open(path, "rb") as fh:
-            for k, raw in enumerate(fh, start=1):
-                if k == 1:
-                    continue
-                cnt = _field_count(raw.decode("utf-8", errors="replace").rstrip("\r\n"))
-                if cnt > n:
-                    raise _fail(label, f"line {k} has {cnt} fields, expected {n} "
-                                       "(as in the header)")
+        _raise_long_line(path, label, n)
         raise _fail(label, "has rows with more fields than the header")  # pragma: no cover
     # blank lines at the end of the file come back as one row each (missing values, or a
     # lone tab that pandas keeps as text): drop them
