@@ -16,13 +16,16 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
+from pydantic import ConfigDict, Field, field_validator
+
+from .._config import Dialect, OneOf, Table, validate, validate_table
 from .._inputs import CONFIG_MAX_BYTES, regular_input
 from .._names import check_name, name_from_stem
 from .._parse import loads_toml
 from ..errors import ConfigError
-from .controllers import Controller
+from .controllers import CONTROLLER_KINDS, Controller
 from .convergence import CONVERGENCE_KEYS
 from .friction import FrictionModel, friction_from_dict
 from .laws import WeightLaw
@@ -182,6 +185,10 @@ class Scenario:
     def with_overrides(self, overrides: dict[str, Any]) -> Scenario:
         """A copy with keys replaced (validated as a scenario file would be).
 
+        Only the tables that the overrides touch are validated and rebuilt (and the checks
+        that involve them run again); the other parts are shared with this scenario, so a
+        sweep run does not re-read the model or log files the scenario names.
+
         Parameters
         ----------
         overrides : dict
@@ -192,51 +199,179 @@ class Scenario:
         -------
         Scenario
         """
-        d = copy.deepcopy(self.to_dict())
+        parts = self.to_dict()
+        changed: dict[str, Any] = {}
         for key, value in overrides.items():
-            parts = key.split(".")
-            node = d
-            for p in parts[:-1]:
+            path = key.split(".")
+            if len(path) == 1:
+                changed[key] = value
+                continue
+            if path[0] not in changed:
+                if path[0] not in parts or not isinstance(parts[path[0]], dict):
+                    raise self._no_table(key, path[0])
+                changed[path[0]] = copy.deepcopy(parts[path[0]])
+            node = changed[path[0]]
+            if not isinstance(node, dict):
+                raise self._no_table(key, path[0])
+            for p in path[1:-1]:
                 if p not in node or not isinstance(node[p], dict):
-                    raise ConfigError(f"override {key!r}: no table {p!r} (tables: {sorted(k for k, v in d.items() if isinstance(v, dict))})")
+                    raise self._no_table(key, p)
                 node = node[p]
-            node[parts[-1]] = value
-        return scenario_from_dict(d, source=f"{self.name} (overridden)")
+            node[path[-1]] = value
+        return _build({**parts, **changed}, f"{self.name} (overridden)", self, frozenset(changed))
+
+    def _no_table(self, key: str, p: str) -> ConfigError:
+        tables = sorted(k for k, v in self.to_dict().items() if isinstance(v, dict))
+        return ConfigError(f"override {key!r}: no table {p!r} (tables: {tables})")
 
 
-_TABLES = ("plant", "friction", "reference", "disturbance", "controller", "law", "time",
-           "initial", "metrics", "replay")
-_TOP = ("name", "description", *_TABLES)
-_PLANT_KEYS = ("inertia", "damping", "normal_force", "torque_limit", "model")
-_CTRL_KEYS = ("kind", "kv", "lam", "inertia_estimate", "damping_estimate", "kp", "kd", "inputs",
-              "n_harmonics", "form", "domains", "base_frequency", "jump", "jump_kind",
-              "stribeck_velocity", "theta0", "gain", "initial_model", "initial_weights", "frozen",
-              "ki", "integral_limit", "conditional_integration")
-_LAW_KEYS = ("adaptation_gain", "learning_rate_fraction", "learning_period", "learning_map",
-             "sigma", "kappa", "w_max", "dead_zone", "regressor_gains")
-_TIME_KEYS = ("duration", "step", "mode", "sample_period", "log_interval", "substeps")
-_INIT_KEYS = ("q", "q_dot", "z")
+# ------------------------------------------------------------------ the scenario file's schema
 _METRIC_KEYS = ("first_window", "last_window")
 
 
-def _table(d: dict[str, Any], name: str, allowed: tuple[str, ...], src: str) -> dict[str, Any]:
-    t = d.get(name, {})
-    if not isinstance(t, dict):
-        raise ConfigError(f"{src}: [{name}] must be a table")
-    unknown = set(t) - set(allowed)
-    if unknown:
-        raise ConfigError(f"{src}: unknown key(s) {sorted(f'{name}.{k}' for k in unknown)}; "
-                          f"allowed in [{name}]: {list(allowed)}")
-    return dict(t)
+def _num() -> Any:
+    return Field(None, description="a number")
 
 
-def _num(t: dict[str, Any], table: str, key: str, default: Any, src: str) -> Any:
-    v = t.get(key, default)
-    if v is None:
-        return None
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise ConfigError(f"{src}: {table}.{key} must be a number, got {v!r}")
-    return float(v)
+def _listed(v: Any) -> Any:
+    return tuple(v) if isinstance(v, list) else v
+
+
+def _floats(v: Any) -> Any:
+    return tuple(v) if isinstance(v, list) else (v,)
+
+
+class PlantTable(Table):
+    """``[plant]``: the axis (SI units, rotational unless the model file says otherwise)."""
+
+    inertia: float | None = Field(None, description="a number", examples=[0.003164])
+    damping: float | None = _num()
+    normal_force: float | None = _num()
+    torque_limit: float | None = _num()
+    model: str | None = Field(None, description="a path string")
+
+
+class ControllerTable(Table):
+    """``[controller]``: the controller and its FSNN (see :class:`Controller`)."""
+
+    kind: Annotated[str, OneOf(CONTROLLER_KINDS)] | None = Field(
+        None, description=f"one of {list(CONTROLLER_KINDS)}")
+    kv: float | None = _num()
+    lam: float | None = _num()
+    inertia_estimate: float | None = _num()
+    damping_estimate: float | None = _num()
+    kp: float | None = _num()
+    kd: float | None = _num()
+    inputs: list[str] | None = Field(None, description="a list of names")
+    n_harmonics: int | list[int] | None = Field(None, description="an int or a list of ints")
+    form: str | None = Field(None, description="a string")
+    domains: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None = Field(
+        None, description="a list of [lo, hi] pairs")
+    base_frequency: float | list[float] | None = Field(None, description="a number or a list of numbers")
+    jump: list[str] | None = Field(None, description="a list of names")
+    jump_kind: str | None = Field(None, description="a string")
+    stribeck_velocity: float | list[float] | None = Field(None, description="a number or a list of numbers")
+    theta0: float | list[float] | None = Field(None, description="a number or a list of numbers")
+    gain: float | None = _num()
+    initial_model: str | None = Field(None, description="a string")
+    initial_weights: list[float] | None = Field(None, description="a list of numbers")
+    frozen: bool | None = Field(None, description="true or false")
+    ki: float | None = _num()
+    integral_limit: float | None = _num()
+    conditional_integration: bool | None = Field(None, description="true or false")
+
+    @field_validator("inputs", "jump", "initial_weights", "n_harmonics")
+    @classmethod
+    def _tuple(cls, v: Any) -> Any:
+        return _listed(v)
+
+    @field_validator("base_frequency", "stribeck_velocity", "theta0")
+    @classmethod
+    def _tuple_of_floats(cls, v: Any) -> Any:
+        return _floats(v)
+
+    @field_validator("domains")
+    @classmethod
+    def _pairs(cls, v: Any) -> Any:
+        return tuple((a, b) for a, b in v)
+
+
+class LawTable(Table):
+    """``[law]``: the weight law (see :class:`WeightLaw`)."""
+
+    adaptation_gain: float | None = _num()
+    learning_rate_fraction: float | None = _num()
+    learning_period: float | None = _num()
+    learning_map: Any = None
+    sigma: float | None = _num()
+    kappa: float | None = _num()
+    w_max: float | None = _num()
+    dead_zone: float | None = _num()
+    regressor_gains: Annotated[list[float], Field(min_length=3, max_length=3)] | None = Field(
+        None, description="a list of 3 numbers")
+
+    @field_validator("regressor_gains")
+    @classmethod
+    def _tuple(cls, v: Any) -> Any:
+        return _listed(v)
+
+
+class TimeTable(Table):
+    """``[time]``: the time grid (see :class:`TimeBase`)."""
+
+    duration: float | None = _num()
+    step: float | None = _num()
+    mode: Annotated[str, OneOf(TIME_MODES)] | None = Field(None, description=f"one of {list(TIME_MODES)}")
+    sample_period: float | None = _num()
+    log_interval: float | None = _num()
+    substeps: int | None = Field(None, description="an int")
+
+
+class InitialTable(Table):
+    """``[initial]``: the initial state."""
+
+    q: float | None = _num()
+    q_dot: float | None = _num()
+    z: float | None = _num()
+
+
+class MetricsTable(Table):
+    """``[metrics]``: the RMS windows and the weights-convergence criterion."""
+
+    first_window: float | None = _num()
+    last_window: float | None = _num()
+    reference_period: float | None = _num()
+    weights_tol: float | None = _num()
+    error_tol: float | None = _num()
+    min_periods: float | None = _num()
+
+
+class OpenTable(Table):
+    """A table checked by its own parser (friction, signals, replay)."""
+
+    model_config = ConfigDict(strict=True, extra="allow")
+
+
+class ScenarioFile(Table):
+    """A scenario file."""
+
+    name: Any = Field(None, json_schema_extra={"type": "string"})
+    description: str | None = Field(None, description="a string")
+    plant: PlantTable
+    friction: OpenTable | None = None
+    reference: OpenTable | None = None
+    disturbance: OpenTable | None = None
+    controller: ControllerTable | None = None
+    law: LawTable | None = None
+    time: TimeTable | None = None
+    initial: InitialTable | None = None
+    metrics: MetricsTable | None = None
+    replay: OpenTable | None = None
+
+
+def _given(doc: Any, table: str) -> dict[str, Any]:
+    t = getattr(doc, table)
+    return {} if t is None else t.given()
 
 
 def scenario_from_dict(d: dict[str, Any], source: str = "scenario") -> Scenario:
@@ -258,94 +393,61 @@ def scenario_from_dict(d: dict[str, Any], source: str = "scenario") -> Scenario:
     ConfigError
         On an unknown key or a bad value, naming ``source`` and the key.
     """
-    src = source
+    return _build(d, source, None, frozenset())
+
+
+def _build(d: dict[str, Any], src: str, old: Scenario | None, changed: frozenset[str]) -> Scenario:
+    """The scenario of document ``d``; with ``old``, the parts whose tables are not in
+    ``changed`` are taken from ``old`` instead of being validated and built again."""
     if not isinstance(d, dict):
         raise ConfigError(f"{src}: a scenario must be a table")
-    unknown = set(d) - set(_TOP)
-    if unknown:
-        raise ConfigError(f"{src}: unknown key(s) {sorted(unknown)}; allowed: {list(_TOP)}")
-    if "plant" not in d:
-        raise ConfigError(f"{src}: the [plant] table is required")
-    pt = _table(d, "plant", _PLANT_KEYS, src)
-    if "inertia" not in pt and "model" not in pt:
-        raise ConfigError(f"{src}: plant.inertia is required (kg m^2), or plant.model (a fitted model file)")
-    fr_t = d.get("friction", {"model": "none"})
-    if not isinstance(fr_t, dict):
-        raise ConfigError(f"{src}: [friction] must be a table")
+
+    def new(*tables: str) -> bool:
+        return old is None or any(t in changed for t in tables)
+
+    if old is None:
+        doc = validate(ScenarioFile, d, Dialect(src))
+    else:  # only the tables that changed (and the plant, which takes the friction)
+        unknown = sorted(set(changed) - set(ScenarioFile.model_fields))
+        if unknown:
+            raise ConfigError(Dialect(src).unknown("", unknown, list(ScenarioFile.model_fields)))
+        tables = {*changed, "plant"} if "friction" in changed else changed
+        doc = ScenarioFile.model_construct(**{
+            k: validate_table(ScenarioFile, k, d[k], Dialect(src)) if k in tables and k in d else None
+            for k in ScenarioFile.model_fields if k not in ("name", "description")})
+    base = Path(src).parent if src.endswith(".toml") else None
+    if new("plant", "friction"):
+        pt = _given(doc, "plant")
+        if "inertia" not in pt and "model" not in pt:
+            raise ConfigError(f"{src}: plant.inertia is required (kg m^2), or plant.model (a fitted model file)")
+        try:
+            friction: FrictionModel | None = friction_from_dict(d.get("friction", {"model": "none"}), "friction")
+        except ConfigError as exc:
+            raise ConfigError(f"{src}: {exc}") from None
     try:
-        friction: FrictionModel | None = friction_from_dict(fr_t, "friction")
-    except ConfigError as exc:
-        raise ConfigError(f"{src}: {exc}") from None
-    base = Path(source).parent if source.endswith(".toml") else None
-    try:
-        if "model" in pt:
+        if not new("plant", "friction"):
+            plant = old.plant  # type: ignore[union-attr]
+        elif "model" in pt:
             from .modelplant import plant_from_model
 
-            if not isinstance(pt["model"], str):
-                raise ConfigError(f"plant.model must be a path string, got {pt['model']!r}")
             mp = Path(pt["model"])
             if not mp.is_absolute() and base is not None:
                 mp = base / mp
-            given = {k: _num(pt, "plant", k, None, src) for k in _PLANT_KEYS if k in pt and k != "model"}
+            given = {k: v for k, v in pt.items() if k != "model"}
             plant = plant_from_model(mp, given, friction if "friction" in d else None, "friction" in d)
         else:
-            plant = Plant(
-                inertia=_num(pt, "plant", "inertia", None, src),
-                damping=_num(pt, "plant", "damping", 0.0, src),
-                friction=friction,
-                normal_force=_num(pt, "plant", "normal_force", 1.0, src),
-                torque_limit=_num(pt, "plant", "torque_limit", math.inf, src),
-            )
-        ref = Signal.from_dict(d.get("reference", {"kind": "none"}), "reference", base)
-        dist = Signal.from_dict(d.get("disturbance", {"kind": "none"}), "disturbance", base)
+            plant = Plant(inertia=pt["inertia"], damping=pt.get("damping", 0.0), friction=friction,
+                          normal_force=pt.get("normal_force", 1.0), torque_limit=pt.get("torque_limit", math.inf))
+        ref = (Signal.from_dict(d.get("reference", {"kind": "none"}), "reference", base) if new("reference")
+               else old.reference)  # type: ignore[union-attr]
+        dist = (Signal.from_dict(d.get("disturbance", {"kind": "none"}), "disturbance", base)
+                if new("disturbance") else old.disturbance)  # type: ignore[union-attr]
     except ConfigError as exc:
         raise ConfigError(f"{src}: {exc}") from None
     except ValueError as exc:
         raise ConfigError(f"{src}: plant: {exc}") from None
-    ct = _table(d, "controller", _CTRL_KEYS, src)
-    ckw: dict[str, Any] = {}
-    for k, v in ct.items():
-        if k in ("inputs", "jump"):
-            if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-                raise ConfigError(f"{src}: controller.{k} must be a list of names, got {v!r}")
-            ckw[k] = tuple(v)
-        elif k in ("kind", "form", "jump_kind", "initial_model"):
-            if not isinstance(v, str):
-                raise ConfigError(f"{src}: controller.{k} must be a string, got {v!r}")
-            ckw[k] = v
-        elif k in ("frozen", "conditional_integration"):
-            if not isinstance(v, bool):
-                raise ConfigError(f"{src}: controller.{k} must be true or false, got {v!r}")
-            ckw[k] = v
-        elif k == "initial_weights":
-            if not (isinstance(v, list) and all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v)):
-                raise ConfigError(f"{src}: controller.initial_weights must be a list of numbers, got {v!r}")
-            ckw[k] = tuple(float(x) for x in v)
-        elif k == "n_harmonics":
-            if isinstance(v, list):
-                if not all(isinstance(x, int) and not isinstance(x, bool) for x in v):
-                    raise ConfigError(f"{src}: controller.n_harmonics must be an int or a list of ints, got {v!r}")
-                ckw[k] = tuple(v)
-            elif isinstance(v, int) and not isinstance(v, bool):
-                ckw[k] = v
-            else:
-                raise ConfigError(f"{src}: controller.n_harmonics must be an int or a list of ints, got {v!r}")
-        elif k == "domains":
-            if not (isinstance(v, list) and all(isinstance(p, list) and len(p) == 2 for p in v)):
-                raise ConfigError(f"{src}: controller.domains must be a list of [lo, hi] pairs, got {v!r}")
-            ckw[k] = tuple((float(a), float(b)) for a, b in v)
-        elif k in ("base_frequency", "stribeck_velocity", "theta0"):
-            vals = v if isinstance(v, list) else [v]
-            if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in vals):
-                raise ConfigError(f"{src}: controller.{k} must be a number or a list of numbers, got {v!r}")
-            ckw[k] = tuple(float(x) for x in vals)
-        else:
-            ckw[k] = _num(ct, "controller", k, None, src)
-    from .controllers import CONTROLLER_KINDS
-
-    if "kind" in ckw and ckw["kind"] not in CONTROLLER_KINDS:
-        raise ConfigError(f"{src}: controller.kind must be one of {list(CONTROLLER_KINDS)}, got {ckw['kind']!r}")
-    if "initial_model" in ckw:
+    ckw = _given(doc, "controller")
+    if new("controller") and "initial_model" in ckw:
         from .warmstart import controller_from_model
 
         if "initial_weights" in ckw:
@@ -354,77 +456,60 @@ def scenario_from_dict(d: dict[str, Any], source: str = "scenario") -> Scenario:
         if not mp.is_absolute() and base is not None:
             mp = base / mp
         ckw = controller_from_model(mp, ckw, src)
-    lt = _table(d, "law", _LAW_KEYS, src)
-    lkw: dict[str, Any] = {}
-    for k, v in lt.items():
-        if k == "learning_map":
-            lkw[k] = v
-        elif k == "regressor_gains":
-            if not (isinstance(v, list) and len(v) == 3):
-                raise ConfigError(f"{src}: law.regressor_gains must be a list of 3 numbers, got {v!r}")
-            lkw[k] = tuple(float(x) for x in v)
-        else:
-            lkw[k] = _num(lt, "law", k, None, src)
-    tt = _table(d, "time", _TIME_KEYS, src)
-    tkw: dict[str, Any] = {}
-    for k, v in tt.items():
-        if k == "mode":
-            tkw[k] = v
-        elif k == "substeps":
-            if not (isinstance(v, int) and not isinstance(v, bool)):
-                raise ConfigError(f"{src}: time.substeps must be an int, got {v!r}")
-            tkw[k] = v
-        else:
-            tkw[k] = _num(tt, "time", k, None, src)
-    it = _table(d, "initial", _INIT_KEYS, src)
-    mt = _table(d, "metrics", _METRIC_KEYS + CONVERGENCE_KEYS, src)
-    initial = {k: _num(it, "initial", k, 0.0, src) for k in _INIT_KEYS}
-    metrics = {k: _num(mt, "metrics", k, 5.0, src) for k in _METRIC_KEYS}
-    for k in CONVERGENCE_KEYS:  # the convergence criterion's tolerances (sim/convergence.py)
-        if k in mt:
-            v = _num(mt, "metrics", k, None, src)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"{src}: metrics.{k} must be a number > 0, got {mt[k]!r}")
-            metrics[k] = v
+    initial = ({"q": 0.0, "q_dot": 0.0, "z": 0.0, **_given(doc, "initial")} if new("initial")
+               else old.initial)  # type: ignore[union-attr]
+    if new("metrics"):
+        mt = _given(doc, "metrics")
+        metrics = {k: mt.get(k, 5.0) for k in _METRIC_KEYS}
+        for k in CONVERGENCE_KEYS:  # the convergence criterion's tolerances (sim/convergence.py)
+            if k in mt:
+                if not (mt[k] is not None and math.isfinite(mt[k]) and mt[k] > 0):
+                    raise ConfigError(f"{src}: metrics.{k} must be a number > 0, got {d['metrics'][k]!r}")
+                metrics[k] = mt[k]
+    else:
+        metrics = old.metrics  # type: ignore[union-attr]
     # the name becomes an output file name (DIR/<name>.csv): one safe path component
     name = (check_name(d["name"], "name", src) if "name" in d
-            else name_from_stem(Path(source).stem, "scenario") if source.endswith(".toml") else "scenario")
+            else name_from_stem(Path(src).stem, "scenario") if src.endswith(".toml") else "scenario")
     desc = d.get("description", "")
-    if not isinstance(name, str) or not isinstance(desc, str):
+    if not isinstance(desc, str):
         raise ConfigError(f"{src}: name and description must be strings")
     try:
-        controller = Controller(**ckw)
-        law = WeightLaw(**lkw)
-        time = TimeBase(**tkw)
+        controller = Controller(**ckw) if new("controller") else old.controller  # type: ignore[union-attr]
+        law = WeightLaw(**_given(doc, "law")) if new("law") else old.law  # type: ignore[union-attr]
+        time = TimeBase(**_given(doc, "time")) if new("time") else old.time  # type: ignore[union-attr]
     except ConfigError as exc:
         raise ConfigError(f"{src}: {exc}") from None
     except (TypeError, ValueError) as exc:
         raise ConfigError(f"{src}: {exc}") from None
-    for where, sig in (("reference", ref), ("disturbance", dist)):
-        if sig.data is not None and time.duration > sig.duration * (1 + 1e-9) + 1e-12:
-            lo, hi = sig.data.source_span
-            raise ConfigError(f"{src}: the run (time.duration = {time.duration:g} s) is longer than "
-                              f"{where}.file {sig.params['file']} ({sig.params['time']} from {lo:g} to "
-                              f"{hi:g} s: {sig.duration:g} s)")
-    for k in _METRIC_KEYS:  # the windows (the convergence keys are checked above)
+    if new("reference", "disturbance", "time"):
+        for where, sig in (("reference", ref), ("disturbance", dist)):
+            if sig.data is not None and time.duration > sig.duration * (1 + 1e-9) + 1e-12:
+                lo, hi = sig.data.source_span
+                raise ConfigError(f"{src}: the run (time.duration = {time.duration:g} s) is longer than "
+                                  f"{where}.file {sig.params['file']} ({sig.params['time']} from {lo:g} to "
+                                  f"{hi:g} s: {sig.duration:g} s)")
+    for k in _METRIC_KEYS if new("metrics") else ():  # the windows (the convergence keys are checked above)
         v = metrics[k]
-        if not v > 0:
+        if v is None or not v > 0:
             raise ConfigError(f"{src}: metrics.{k} must be a window length > 0 s, got {v!r}")
         # a window given in the file that is longer than the run would silently be the whole
         # run (defaults, and windows carried through overrides, are clipped as before)
         if k in mt and src.endswith(".toml") and v > time.duration * (1 + 1e-9):
             raise ConfigError(f"{src}: metrics.{k} = {v:g} s is longer than the run "
                               f"(time.duration = {time.duration:g} s)")
-    replay = None
-    if "replay" in d:
-        from .replay import ReplaySpec
+    replay = None if old is None else old.replay
+    if new("replay", "reference"):
+        replay = None
+        if "replay" in d:
+            from .replay import ReplaySpec
 
-        try:
-            replay = ReplaySpec.from_dict(d["replay"], ref.params if ref.kind == "log" else {}, base)
-        except ConfigError as exc:
-            raise ConfigError(f"{src}: {exc}") from None
+            try:
+                replay = ReplaySpec.from_dict(d["replay"], ref.params if ref.kind == "log" else {}, base)
+            except ConfigError as exc:
+                raise ConfigError(f"{src}: {exc}") from None
     sc = Scenario(plant, ref, controller, law, time, dist, initial, metrics, name, desc, replay)
-    if controller.has_fsnn:
+    if controller.has_fsnn and new("controller", "reference"):
         try:
             basis = controller.build_basis(ref.bounds())
         except (ConfigError, ValueError) as exc:
