@@ -229,8 +229,11 @@ class Scenario:
 _METRIC_KEYS = ("first_window", "last_window")
 
 
-def _num() -> Any:
-    return Field(None, description="a number")
+Num = Annotated[float | None, Field(description="a number")]
+Names = Annotated[list[str] | None, Field(description="a list of names")]
+Text = Annotated[str | None, Field(description="a string")]
+Flag = Annotated[bool | None, Field(description="true or false")]
+Numbers = Annotated[float | list[float] | None, Field(description="a number or a list of numbers")]
 
 
 def _listed(v: Any) -> Any:
@@ -244,10 +247,10 @@ def _floats(v: Any) -> Any:
 class PlantTable(Table):
     """``[plant]``: the axis (SI units, rotational unless the model file says otherwise)."""
 
-    inertia: float | None = Field(None, description="a number", examples=[0.003164])
-    damping: float | None = _num()
-    normal_force: float | None = _num()
-    torque_limit: float | None = _num()
+    inertia: Num = None
+    damping: Num = None
+    normal_force: Num = None
+    torque_limit: Num = None
     model: str | None = Field(None, description="a path string")
 
 
@@ -256,29 +259,29 @@ class ControllerTable(Table):
 
     kind: Annotated[str, OneOf(CONTROLLER_KINDS)] | None = Field(
         None, description=f"one of {list(CONTROLLER_KINDS)}")
-    kv: float | None = _num()
-    lam: float | None = _num()
-    inertia_estimate: float | None = _num()
-    damping_estimate: float | None = _num()
-    kp: float | None = _num()
-    kd: float | None = _num()
-    inputs: list[str] | None = Field(None, description="a list of names")
+    kv: Num = None
+    lam: Num = None
+    inertia_estimate: Num = None
+    damping_estimate: Num = None
+    kp: Num = None
+    kd: Num = None
+    inputs: Names = None
     n_harmonics: int | list[int] | None = Field(None, description="an int or a list of ints")
-    form: str | None = Field(None, description="a string")
+    form: Text = None
     domains: list[Annotated[list[float], Field(min_length=2, max_length=2)]] | None = Field(
         None, description="a list of [lo, hi] pairs")
-    base_frequency: float | list[float] | None = Field(None, description="a number or a list of numbers")
-    jump: list[str] | None = Field(None, description="a list of names")
-    jump_kind: str | None = Field(None, description="a string")
-    stribeck_velocity: float | list[float] | None = Field(None, description="a number or a list of numbers")
-    theta0: float | list[float] | None = Field(None, description="a number or a list of numbers")
-    gain: float | None = _num()
-    initial_model: str | None = Field(None, description="a string")
+    base_frequency: Numbers = None
+    jump: Names = None
+    jump_kind: Text = None
+    stribeck_velocity: Numbers = None
+    theta0: Numbers = None
+    gain: Num = None
+    initial_model: Text = None
     initial_weights: list[float] | None = Field(None, description="a list of numbers")
-    frozen: bool | None = Field(None, description="true or false")
-    ki: float | None = _num()
-    integral_limit: float | None = _num()
-    conditional_integration: bool | None = Field(None, description="true or false")
+    frozen: Flag = None
+    ki: Num = None
+    integral_limit: Num = None
+    conditional_integration: Flag = None
 
     @field_validator("inputs", "jump", "initial_weights", "n_harmonics")
     @classmethod
@@ -299,14 +302,14 @@ class ControllerTable(Table):
 class LawTable(Table):
     """``[law]``: the weight law (see :class:`WeightLaw`)."""
 
-    adaptation_gain: float | None = _num()
-    learning_rate_fraction: float | None = _num()
-    learning_period: float | None = _num()
+    adaptation_gain: Num = None
+    learning_rate_fraction: Num = None
+    learning_period: Num = None
     learning_map: Any = None
-    sigma: float | None = _num()
-    kappa: float | None = _num()
-    w_max: float | None = _num()
-    dead_zone: float | None = _num()
+    sigma: Num = None
+    kappa: Num = None
+    w_max: Num = None
+    dead_zone: Num = None
     regressor_gains: Annotated[list[float], Field(min_length=3, max_length=3)] | None = Field(
         None, description="a list of 3 numbers")
 
@@ -319,31 +322,31 @@ class LawTable(Table):
 class TimeTable(Table):
     """``[time]``: the time grid (see :class:`TimeBase`)."""
 
-    duration: float | None = _num()
-    step: float | None = _num()
+    duration: Num = None
+    step: Num = None
     mode: Annotated[str, OneOf(TIME_MODES)] | None = Field(None, description=f"one of {list(TIME_MODES)}")
-    sample_period: float | None = _num()
-    log_interval: float | None = _num()
+    sample_period: Num = None
+    log_interval: Num = None
     substeps: int | None = Field(None, description="an int")
 
 
 class InitialTable(Table):
     """``[initial]``: the initial state."""
 
-    q: float | None = _num()
-    q_dot: float | None = _num()
-    z: float | None = _num()
+    q: Num = None
+    q_dot: Num = None
+    z: Num = None
 
 
 class MetricsTable(Table):
     """``[metrics]``: the RMS windows and the weights-convergence criterion."""
 
-    first_window: float | None = _num()
-    last_window: float | None = _num()
-    reference_period: float | None = _num()
-    weights_tol: float | None = _num()
-    error_tol: float | None = _num()
-    min_periods: float | None = _num()
+    first_window: Num = None
+    last_window: Num = None
+    reference_period: Num = None
+    weights_tol: Num = None
+    error_tol: Num = None
+    min_periods: Num = None
 
 
 class OpenTable(Table):
@@ -356,7 +359,7 @@ class ScenarioFile(Table):
     """A scenario file."""
 
     name: Any = Field(None, json_schema_extra={"type": "string"})
-    description: str | None = Field(None, description="a string")
+    description: Text = None
     plant: PlantTable
     friction: OpenTable | None = None
     reference: OpenTable | None = None
