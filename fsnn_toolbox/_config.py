@@ -39,7 +39,7 @@ class Table(BaseModel):
         -------
         dict
         """
-        return {k: getattr(self, k) for k in self.model_fields_set}
+        return {k: getattr(self, k) for k in type(self).model_fields if k in self.model_fields_set}
 
 
 class OneOf:

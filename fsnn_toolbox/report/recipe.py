@@ -40,14 +40,17 @@ import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
+from pydantic import Field, WithJsonSchema
+
+from .._config import Dialect, OneOf, Table, validate
 from .._inputs import CONFIG_MAX_BYTES, regular_input
 from .._parse import loads_toml
-from ..errors import ConfigError
+from ..errors import ConfigError, FSNNWarning
 
 __all__ = ["Recipe", "DataSpec", "FitSpec", "ChecksSpec", "RunSpec", "ClosedLoopSpec",
-           "VerdictSpec", "load_recipe", "recipe_from_dict", "BASELINE_MODELS"]
+           "VerdictSpec", "load_recipe", "recipe_from_dict", "BASELINE_MODELS", "ChecksMismatchWarning"]
 
 #: parametric friction models a recipe may ask to fit beside the FSNN
 BASELINE_MODELS = ("coulomb", "viscous", "stribeck", "tanh", "tanh_stribeck")
@@ -56,6 +59,11 @@ _METHODS = ("lstsq", "delta")
 _JUMP_KINDS = ("sign", "stribeck")
 _LAWS = ("gradient", "sigma", "emod", "projection", "deadzone")
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
+
+
+class ChecksMismatchWarning(FSNNWarning):
+    """A value typed in ``[checks]`` differs from the scenario the checks describe (the
+    report then checks a loop other than the one it simulates)."""
 
 
 @dataclass(frozen=True)
@@ -176,6 +184,8 @@ class ChecksSpec:
     lam: float
     eps_bound: float | str = "fit"
     options: dict[str, Any] = field(default_factory=dict)
+    scenario: str | None = None
+    notices: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -301,88 +311,191 @@ class Recipe:
     machine_twin: list[tuple[str, Path]] = field(default_factory=list)
 
 
-# ---------------------------------------------------------------------- validation helpers
-class _V:
-    """Validation of one table, with messages ``SRC: [table].key must be ...; got ...``."""
+# ---------------------------------------------------------------------- the recipe's schema
+class _Dialect(Dialect):
+    """The recipe's wording: ``SRC: [table].key must be ...; got ...``."""
 
-    def __init__(self, src: str, table: str, d: Any, allowed: tuple[str, ...]) -> None:
-        self.src, self.table = src, table
-        if not isinstance(d, dict):
-            raise ConfigError(f"{src}: [{table}] must be a table; got {d!r}")
-        unknown = sorted(set(d) - set(allowed))
-        if unknown:
-            raise ConfigError(f"{src}: unknown key [{table}].{unknown[0]}; allowed in [{table}]: "
-                              + ", ".join(allowed))
-        self.d = d
+    def table_name(self, path: tuple[Any, ...]) -> str:
+        return ".".join(str(p) for p in path) or "top level"
 
-    def fail(self, key: str, expected: str, got: Any) -> ConfigError:
-        return ConfigError(f"{self.src}: [{self.table}].{key} must be {expected}; got {got!r}")
+    def unknown(self, table: str, keys: list[str], allowed: list[str]) -> str:
+        return (f"{self.src}: unknown key [{table}].{sorted(keys)[0]}; allowed in [{table}]: "
+                + ", ".join(allowed))
 
-    def has(self, key: str) -> bool:
-        return key in self.d
+    def bad(self, table: str, key: str, expected: str, got: Any) -> str:
+        return f"{self.src}: [{table}].{key} must be {expected}; got {got!r}"
 
-    def str_(self, key: str, default: Any = ..., *, choices: tuple[str, ...] = ()) -> Any:
-        if key not in self.d:
-            if default is ...:
-                raise ConfigError(f"{self.src}: [{self.table}].{key} is required")
-            return default
-        v = self.d[key]
-        if choices:
-            if v not in choices:
-                raise self.fail(key, "one of " + ", ".join(repr(c) for c in choices), v)
-            return v
-        if not isinstance(v, str) or not v.strip():
-            raise self.fail(key, "a non-empty string", v)
-        return v
+    def missing(self, table: str, key: str, is_table: bool) -> str:
+        if is_table:
+            return f"{self.src}: the [{key}] table is required"
+        return f"{self.src}: [{table}].{key} is required"
 
-    def num(self, key: str, default: Any = ..., *, lo: float = -math.inf, hi: float = math.inf,
-            strict_lo: bool = False) -> Any:
-        if key not in self.d:
-            if default is ...:
-                raise ConfigError(f"{self.src}: [{self.table}].{key} is required")
-            return default
-        v = self.d[key]
-        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-        if ok:
-            ok = (v > lo if strict_lo else v >= lo) and v <= hi
-        if not ok:
-            lo_txt = "" if lo == -math.inf else (f" > {lo:g}" if strict_lo else f" >= {lo:g}")
-            hi_txt = "" if hi == math.inf else f" and <= {hi:g}"
-            raise self.fail(key, f"a finite number{lo_txt}{hi_txt}", v)
-        return float(v)
+    def not_table(self, table: str, got: Any) -> str:
+        return f"{self.src}: [{table}] must be a table; got {got!r}"
 
-    def int_(self, key: str, default: Any = ..., *, lo: int = 0, hi: int = 10**9) -> Any:
-        if key not in self.d:
-            if default is ...:
-                raise ConfigError(f"{self.src}: [{self.table}].{key} is required")
-            return default
-        v = self.d[key]
-        if not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
-            raise self.fail(key, f"an integer in [{lo}, {hi}]", v)
-        return int(v)
 
-    def names(self, key: str, default: Any = ..., *, choices: tuple[str, ...] = (),
-              min_len: int = 0) -> Any:
-        if key not in self.d:
-            if default is ...:
-                raise ConfigError(f"{self.src}: [{self.table}].{key} is required")
-            return list(default)
-        v = self.d[key]
-        if not (isinstance(v, list) and all(isinstance(x, str) and x for x in v)) or len(v) < min_len:
-            more = f" (at least {min_len})" if min_len else ""
-            raise self.fail(key, f"a list of column names{more}", v)
-        for x in v:
-            if choices and x not in choices:
-                raise self.fail(key, "a list of names from " + ", ".join(repr(c) for c in choices), x)
-        if len(set(v)) != len(v):
-            raise self.fail(key, "a list of distinct names", v)
-        return list(v)
+def _choices(names: tuple[str, ...]) -> str:
+    return "one of " + ", ".join(repr(c) for c in names)
 
-    def bool_(self, key: str, default: bool) -> bool:
-        v = self.d.get(key, default)
-        if not isinstance(v, bool):
-            raise self.fail(key, "true or false", v)
-        return v
+
+Str = Annotated[str | None, Field(pattern=r"\S", description="a non-empty string")]
+Pos = Annotated[float | None, Field(gt=0, allow_inf_nan=False, description="a finite number > 0")]
+NonNeg = Annotated[float | None, Field(ge=0, allow_inf_nan=False, description="a finite number >= 0")]
+ColumnNames = Annotated[list[Annotated[str, Field(min_length=1)]] | None,
+                        Field(description="a list of column names")]
+Choice = Annotated[str | None, Field(description="one of the names listed")]
+
+
+class ReportTable(Table):
+    """``[report]``: the name of the output files, the title, the seed."""
+
+    name: Str = None
+    title: Str = None
+    description: str | None = Field(None, description="a string")
+    seed: int | None = Field(None, ge=0, le=2**32 - 1, description=f"an integer in [0, {2**32 - 1}]")
+
+
+class DataTable(Table):
+    """``[data]``: the log (or the scenario simulated instead of one)."""
+
+    path: Str = None
+    scenario: Str = None
+    duration: Pos = None
+    time: Str = None
+    position: Str = None
+    cutoff: Pos = None
+    edge: int | None = Field(None, ge=0, le=10**9, description=f"an integer in [0, {10**9}]")
+    decimate: int | None = Field(None, ge=1, le=100000, description="an integer in [1, 100000]")
+    units: dict[str, str] | None = Field(None, description='a table of column = "unit" strings')
+    velocity: Str = None
+    truth: Str = None
+
+
+class FitTable(Table):
+    """``[fit]``: the FSNN fit (:func:`fsnn_toolbox.model.workflow.fit_log`)."""
+
+    target: Annotated[str, Field(pattern=r"\S", description="a non-empty string")]
+    inputs: Annotated[list[Annotated[str, Field(min_length=1)]], Field(
+        min_length=1, description="a list of column names (at least 1)")]
+    linear: ColumnNames = None
+    n_harmonics: Annotated[Any, WithJsonSchema({"anyOf": [
+        {"type": "integer", "minimum": 1, "maximum": 50},
+        {"type": "array", "items": {"type": "integer", "minimum": 1, "maximum": 50}}]})] = None
+    form: Annotated[str, OneOf(_FORMS)] | None = Field(None, description=_choices(_FORMS))
+    method: Annotated[str, OneOf(_METHODS)] | None = Field(None, description=_choices(_METHODS))
+    jump: ColumnNames = None
+    jump_kind: Annotated[str, OneOf(_JUMP_KINDS)] | None = Field(None, description=_choices(_JUMP_KINDS))
+    ridge: NonNeg = None
+    valid_fraction: float | None = Field(None, ge=0, le=0.9, allow_inf_nan=False,
+                                         description="a finite number >= 0 and <= 0.9")
+    exclude_below: Pos = None
+    exclude_transitions: Pos = None
+    stick_velocity: Pos = None
+    learning_rate_fraction: float | None = Field(None, gt=0, le=1, allow_inf_nan=False,
+                                                 description="a finite number > 0 and <= 1")
+    delta_epochs: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")
+    baselines: ColumnNames = None
+
+
+class ChecksTable(Table):
+    """``[checks]``: :func:`fsnn_toolbox.design.check_gains` (SI units).  ``inertia``,
+    ``damping``, ``kv`` and ``lam`` default to the values of the scenario checked."""
+
+    inertia: Pos = None
+    kv: Pos = None
+    lam: Pos = None
+    eps_bound: Literal["fit"] | Annotated[float, Field(ge=0, allow_inf_nan=False)] | None = Field(
+        None, description='a number >= 0 (N m) or "fit"')
+    damping: NonNeg = None
+    disturbance_bound: NonNeg = None
+    e_max: Pos = None
+    law: Annotated[str, OneOf(_LAWS)] | None = Field(None, description=_choices(_LAWS))
+    sigma: Pos = None
+    kappa: Pos = None
+    w_bound: Pos = None
+    w_max: Pos = None
+    dead_zone: Pos = None
+    adaptation_gain: Pos = None
+    sample_time: Pos = None
+    phi_norm_sq: Pos = None
+    torque_limit: Pos = None
+    reference_velocity_max: NonNeg = None
+    reference_accel_max: NonNeg = None
+    friction_max: NonNeg = None
+    initial_filtered_error: NonNeg = None
+    static_friction: NonNeg = None
+    certificate: bool | None = Field(None, description="true or false")
+    scenario: Str = None
+
+
+class RunTable(Table):
+    """One ``[[closed_loop.run]]``."""
+
+    scenario: Annotated[str, Field(pattern=r"\S", description="a non-empty string")]
+    label: Str = None
+    overrides: dict[str, Any] | None = Field(None, description="a table of dotted keys")
+
+
+class ClosedLoopTable(Table):
+    """``[closed_loop]``: the runs and the moments of the FSNN plots."""
+
+    duration: Pos = None
+    moments: Annotated[list[Annotated[float, Field(ge=0, allow_inf_nan=False)]], Field(min_length=1)] | None = Field(
+        None, description="a non-empty list of times >= 0 (s)")
+    window: Pos = None
+    run: list[RunTable] | None = Field(None, description="an array of tables [[closed_loop.run]]")
+
+
+class VerdictTable(Table):
+    """``[verdict]``: the limits of the verdict's checks."""
+
+    fit_min_percent: float | None = Field(None, ge=0, le=100, allow_inf_nan=False,
+                                          description="a finite number >= 0 and <= 100")
+    whiteness_max_fraction: float | None = Field(None, ge=0, le=1, allow_inf_nan=False,
+                                                 description="a finite number >= 0 and <= 1")
+    whiteness_lags: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")
+    inertia_tolerance: Pos = None
+    improvement_factor: Pos = None
+
+
+class RobustnessTable(Table):
+    """``[robustness]``: a finished sweep whose summary becomes a section."""
+
+    sweep: Annotated[str, Field(pattern=r"\S", description="a non-empty string")]
+
+
+class HuntingTable(Table):
+    """``[hunting]``: a loop with integral action, and the fitted model of its band."""
+
+    scenario: Annotated[str, Field(pattern=r"\S", description="a non-empty string")]
+    model: Str = None
+
+
+_TomlFiles = Annotated[list[Annotated[str, Field(pattern=r"\.toml$")]] | None, Field(
+    description="a list of scenario files (.toml), relative to the recipe")]
+
+
+class MachineTable(Table):
+    """``[machine]``: the replay of the logged loop and the compensation study."""
+
+    replay: _TomlFiles = None
+    twin: _TomlFiles = None
+    labels_replay: list[str] | None = Field(None, description="a list of strings")
+    labels_twin: list[str] | None = Field(None, description="a list of strings")
+
+
+class RecipeFile(Table):
+    """A study recipe."""
+
+    report: ReportTable
+    data: DataTable
+    fit: FitTable
+    checks: ChecksTable
+    closed_loop: ClosedLoopTable | None = None
+    verdict: VerdictTable | None = None
+    robustness: RobustnessTable | None = None
+    hunting: HuntingTable | None = None
+    machine: MachineTable | None = None
 
 
 def _resolve(base: Path, value: str) -> Path:
@@ -390,29 +503,48 @@ def _resolve(base: Path, value: str) -> Path:
     return p if p.is_absolute() else (base / p)
 
 
-_DATA_KEYS = ("path", "scenario", "duration", "time", "position", "cutoff", "edge", "decimate", "units", "velocity", "truth")
-_FIT_KEYS = ("target", "inputs", "linear", "n_harmonics", "form", "method", "jump", "jump_kind",
-             "ridge", "valid_fraction", "exclude_below", "exclude_transitions", "stick_velocity",
-             "learning_rate_fraction", "delta_epochs", "baselines")
-#: check_gains keywords a recipe may set besides inertia, kv, lam, eps_bound
-_CHECK_OPTS: dict[str, str] = {
-    "damping": "nonneg", "disturbance_bound": "nonneg", "e_max": "pos", "law": "law",
-    "sigma": "pos", "kappa": "pos", "w_bound": "pos", "w_max": "pos", "dead_zone": "pos",
-    "adaptation_gain": "pos", "sample_time": "pos", "phi_norm_sq": "pos", "torque_limit": "pos",
-    "reference_velocity_max": "nonneg", "reference_accel_max": "nonneg", "friction_max": "nonneg",
-    "initial_filtered_error": "nonneg", "static_friction": "nonneg", "certificate": "bool",
-}
-_CHECK_KEYS = ("inertia", "kv", "lam", "eps_bound", *_CHECK_OPTS)
-_CL_KEYS = ("duration", "moments", "window", "run")
-_RUN_KEYS = ("scenario", "label", "overrides")
-_REPORT_KEYS = ("name", "title", "description", "seed")
-_ROBUSTNESS_KEYS = ("sweep",)
-_VERDICT_KEYS = ("fit_min_percent", "whiteness_max_fraction", "whiteness_lags", "inertia_tolerance",
-                 "improvement_factor")
-_HUNTING_KEYS = ("scenario", "model")
-_TOP_KEYS = ("report", "data", "fit", "checks", "closed_loop", "verdict", "robustness", "hunting",
-             "machine")
-_MACHINE_KEYS = ("replay", "twin", "labels_replay", "labels_twin")
+def _names(dia: _Dialect, table: str, key: str, v: list[str], choices: tuple[str, ...]) -> list[str]:
+    for x in v:
+        if x not in choices:
+            raise ConfigError(dia.bad(table, key, "a list of names from " + ", ".join(repr(c) for c in choices), x))
+    if len(set(v)) != len(v):
+        raise ConfigError(dia.bad(table, key, "a list of distinct names", v))
+    return list(v)
+
+
+#: controller kinds whose K_v and lambda are the paper's r-loop (tau = ... + K_v r)
+_R_LOOP_KINDS = ("pd", "inverse_dynamics", "pd_fsnn", "regressor", "exact")
+
+
+def _checks(doc: RecipeFile, d: dict[str, Any], runs: list[RunSpec], dia: _Dialect,
+            base: Path) -> ChecksSpec:
+    """``[checks]``, its design values defaulted to the scenario it checks."""
+    ck = doc.checks.given()
+    name = _scenario_ref(dia, "checks", "scenario", ck["scenario"], base) if "scenario" in ck else (
+        runs[0].scenario if runs else None)
+    notices: list[str] = []
+    if name is not None:
+        from ..sim.scenario import load_scenario
+
+        sc = load_scenario(name)
+        if "scenario" not in ck and runs[0].overrides:
+            sc = sc.with_overrides(runs[0].overrides)
+        values = {"inertia": ("plant.inertia", sc.plant.inertia), "damping": ("plant.damping", sc.plant.damping)}
+        if sc.controller.kind in _R_LOOP_KINDS:
+            values.update(kv=("controller.kv", sc.controller.kv), lam=("controller.lam", sc.controller.lam))
+        for key, (where, v) in values.items():
+            if key not in ck:
+                ck[key] = v
+            elif not math.isclose(ck[key], v, rel_tol=1e-9, abs_tol=0.0):
+                notices.append(f"[checks].{key} = {ck[key]:g} differs from {where} = {v:g} of the scenario "
+                               f"{sc.name!r} the checks describe; the checks use {ck[key]:g}")
+    for key in ("inertia", "kv", "lam"):
+        if key not in ck:
+            raise ConfigError(dia.missing("checks", key, False)
+                              + " (or [checks].scenario, or a [[closed_loop.run]], to take it from)")
+    return ChecksSpec(inertia=ck.pop("inertia"), kv=ck.pop("kv"), lam=ck.pop("lam"),
+                      eps_bound=ck.pop("eps_bound", "fit"), scenario=ck.pop("scenario", name),
+                      options=ck, notices=tuple(notices))
 
 
 def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe.toml",
@@ -436,194 +568,118 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
     src_path = Path(source)
     src = str(source)
     base = src_path.parent
-    top = _V(src, "top level", d, _TOP_KEYS)
-    for t in ("report", "data", "fit", "checks"):
-        if not top.has(t):
-            raise ConfigError(f"{src}: the [{t}] table is required")
+    dia = _Dialect(src)
+    if not isinstance(d, dict):
+        raise ConfigError(f"{src}: [top level] must be a table; got {d!r}")
+    doc = validate(RecipeFile, d, dia)
 
-    r = _V(src, "report", d["report"], _REPORT_KEYS)
-    name = r.str_("name", src_path.stem)
+    r = doc.report
+    name = src_path.stem if r.name is None else r.name
     if not _NAME_RE.match(name):
-        raise r.fail("name", "a file stem of letters, digits, '_', '.', '-' (at most 100)", name)
-    title = r.str_("title", name)
-    description = r.d.get("description", "")
-    if not isinstance(description, str):
-        raise r.fail("description", "a string", description)
-    seed = r.int_("seed", 0, lo=0, hi=2**32 - 1)
+        raise ConfigError(dia.bad("report", "name", "a file stem of letters, digits, '_', '.', '-' (at most 100)", name))
+    seed = 0 if r.seed is None else r.seed
 
-    dv = _V(src, "data", d["data"], _DATA_KEYS)
-    if dv.has("path") == dv.has("scenario"):
+    dv = doc.data
+    if (dv.path is None) == (dv.scenario is None):
         raise ConfigError(f"{src}: [data] needs exactly one of path (a CSV log) or scenario "
                           "(simulated data)")
     path: Path | None = None
     scenario = None
-    if dv.has("path"):
-        path = _resolve(base, dv.str_("path"))
+    if dv.path is not None:
+        path = _resolve(base, dv.path)
         if not path.is_file():
-            raise ConfigError(f"{src}: [data].path {dv.d['path']!r}: no such file ({path})")
+            raise ConfigError(f"{src}: [data].path {dv.path!r}: no such file ({path})")
     else:
-        scenario = _scenario_ref(dv, "scenario", base)
-    units = dv.d.get("units", {})
-    if not (isinstance(units, dict) and all(isinstance(k, str) and isinstance(v, str)
-                                            for k, v in units.items())):
-        raise dv.fail("units", "a table of column = \"unit\" strings", units)
-    data = DataSpec(
-        path=path, time=dv.str_("time", None), position=dv.str_("position", None),
-        cutoff=dv.num("cutoff", None, lo=0, strict_lo=True), edge=dv.int_("edge", None, lo=0),
-        decimate=dv.int_("decimate", 1, lo=1, hi=100000), units=dict(units),
-        velocity=dv.str_("velocity", None), truth=dv.str_("truth", None),
-        scenario=scenario, scenario_duration=dv.num("duration", None, lo=0, strict_lo=True),
-    )
-    if scenario is None and data.scenario_duration is not None:
+        scenario = _scenario_ref(dia, "data", "scenario", dv.scenario, base)
+    if scenario is None and dv.duration is not None:
         raise ConfigError(f"{src}: [data].duration is only used with [data].scenario")
-    if scenario is not None and data.time is None:
-        data = DataSpec(**{**data.__dict__, "time": "t"})
+    data = DataSpec(
+        path=path, time=dv.time if dv.time is not None or scenario is None else "t",
+        position=dv.position, cutoff=dv.cutoff, edge=dv.edge,
+        decimate=1 if dv.decimate is None else dv.decimate, units=dict(dv.units or {}),
+        velocity=dv.velocity, truth=dv.truth, scenario=scenario, scenario_duration=dv.duration,
+    )
 
-    fv = _V(src, "fit", d["fit"], _FIT_KEYS)
-    nh_raw = fv.d.get("n_harmonics", 2)
+    fv = doc.fit
+    fit_kw = fv.given()
+    nh_raw = fit_kw.get("n_harmonics", 2)
     if isinstance(nh_raw, list):
         if not nh_raw or not all(isinstance(x, int) and not isinstance(x, bool) and 1 <= x <= 50
                                  for x in nh_raw):
-            raise fv.fail("n_harmonics", "an integer in [1, 50] or a list of them", nh_raw)
-        nh: int | list[int] = list(nh_raw)
-    else:
-        nh = fv.int_("n_harmonics", 2, lo=1, hi=50)
-    inputs = fv.names("inputs", min_len=1)
-    fit = FitSpec(
-        target=fv.str_("target"), inputs=inputs, linear=fv.names("linear", ()),
-        n_harmonics=nh, form=fv.str_("form", "product", choices=_FORMS),
-        method=fv.str_("method", "lstsq", choices=_METHODS),
-        jump=fv.names("jump", (), choices=tuple(inputs)),
-        jump_kind=fv.str_("jump_kind", "sign", choices=_JUMP_KINDS),
-        ridge=fv.num("ridge", 0.0, lo=0.0),
-        valid_fraction=fv.num("valid_fraction", 0.2, lo=0.0, hi=0.9),
-        exclude_below=fv.num("exclude_below", None, lo=0.0, strict_lo=True),
-        exclude_transitions=fv.num("exclude_transitions", None, lo=0.0, strict_lo=True),
-        stick_velocity=fv.num("stick_velocity", None, lo=0.0, strict_lo=True),
-        learning_rate_fraction=fv.num("learning_rate_fraction", 0.25, lo=0.0, hi=1.0, strict_lo=True),
-        delta_epochs=fv.int_("delta_epochs", 20, lo=1, hi=10000),
-        random_state=seed,
-        baselines=fv.names("baselines", ("coulomb", "viscous", "stribeck"), choices=BASELINE_MODELS),
-    )
+            raise ConfigError(dia.bad("fit", "n_harmonics", "an integer in [1, 50] or a list of them", nh_raw))
+        if len(nh_raw) != len(fv.inputs):
+            raise ConfigError(dia.bad("fit", "n_harmonics", f"an integer or a list of {len(fv.inputs)} "
+                                      "(one per input)", nh_raw))
+    elif not (isinstance(nh_raw, int) and not isinstance(nh_raw, bool) and 1 <= nh_raw <= 50):
+        raise ConfigError(dia.bad("fit", "n_harmonics", "an integer in [1, 50]", nh_raw))
+    fit_kw["n_harmonics"] = list(nh_raw) if isinstance(nh_raw, list) else nh_raw
+    fit_kw["inputs"] = _names(dia, "fit", "inputs", fv.inputs, tuple(fv.inputs))
+    fit_kw["linear"] = _names(dia, "fit", "linear", fv.linear or [], tuple(fv.linear or []))
+    fit_kw["jump"] = _names(dia, "fit", "jump", fv.jump or [], tuple(fv.inputs))
+    fit_kw["baselines"] = _names(dia, "fit", "baselines", ["coulomb", "viscous", "stribeck"]
+                                 if fv.baselines is None else fv.baselines, BASELINE_MODELS)
+    fit = FitSpec(**fit_kw, random_state=seed)
     if fit.exclude_transitions is not None and data.time is None:
         raise ConfigError(f"{src}: [fit].exclude_transitions needs [data].time (the time column)")
-    if isinstance(nh, list) and len(nh) != len(inputs):
-        raise fv.fail("n_harmonics", f"an integer or a list of {len(inputs)} (one per input)", nh)
 
-    cv = _V(src, "checks", d["checks"], _CHECK_KEYS)
-    eps_raw = cv.d.get("eps_bound", "fit")
-    eps: float | str
-    if eps_raw == "fit":
-        eps = "fit"
-    elif isinstance(eps_raw, str):
-        raise cv.fail("eps_bound", "a number >= 0 (N m) or \"fit\"", eps_raw)
-    else:
-        eps = cv.num("eps_bound", lo=0.0)
-    opts: dict[str, Any] = {}
-    for key, kind in _CHECK_OPTS.items():
-        if key not in cv.d:
-            continue
-        if kind == "law":
-            opts[key] = cv.str_(key, choices=_LAWS)
-        elif kind == "bool":
-            opts[key] = cv.bool_(key, True)
-        elif kind == "pos":
-            opts[key] = cv.num(key, lo=0.0, strict_lo=True)
-        else:
-            opts[key] = cv.num(key, lo=0.0)
-    checks = ChecksSpec(inertia=cv.num("inertia", lo=0, strict_lo=True),
-                        kv=cv.num("kv", lo=0, strict_lo=True),
-                        lam=cv.num("lam", lo=0, strict_lo=True), eps_bound=eps, options=opts)
-
-    cl_raw = d.get("closed_loop", {})
-    clv = _V(src, "closed_loop", cl_raw, _CL_KEYS)
-    runs_raw = clv.d.get("run", [])
-    if not isinstance(runs_raw, list):
-        raise clv.fail("run", "an array of tables [[closed_loop.run]]", runs_raw)
+    cl = doc.closed_loop or ClosedLoopTable.model_validate({})
     runs = []
-    for i, rr in enumerate(runs_raw):
-        rv = _V(src, f"closed_loop.run.{i}", rr, _RUN_KEYS)
-        sc = _scenario_ref(rv, "scenario", base)
-        ov = rv.d.get("overrides", {})
-        if not isinstance(ov, dict):
-            raise rv.fail("overrides", "a table of dotted keys", ov)
-        ov = _flatten(ov)
-        runs.append(RunSpec(scenario=sc, label=rv.str_("label", ""), overrides=ov))
-    moments = clv.d.get("moments", [0.5, 2.0, 10.0, 25.0, 40.0])
-    if not (isinstance(moments, list) and moments and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
-            for x in moments)):
-        raise clv.fail("moments", "a non-empty list of times >= 0 (s)", moments)
-    closed = ClosedLoopSpec(runs=runs, duration=clv.num("duration", None, lo=0, strict_lo=True),
-                            moments=sorted(float(x) for x in moments),
-                            window=clv.num("window", 2 * math.pi, lo=0, strict_lo=True))
-    vv = _V(src, "verdict", d.get("verdict", {}), _VERDICT_KEYS)
-    dflt = VerdictSpec()
-    verdict = VerdictSpec(
-        fit_min_percent=vv.num("fit_min_percent", dflt.fit_min_percent, lo=0.0, hi=100.0),
-        whiteness_max_fraction=vv.num("whiteness_max_fraction", dflt.whiteness_max_fraction,
-                                      lo=0.0, hi=1.0),
-        whiteness_lags=vv.int_("whiteness_lags", dflt.whiteness_lags, lo=1, hi=10000),
-        inertia_tolerance=vv.num("inertia_tolerance", dflt.inertia_tolerance, lo=0.0,
-                                 strict_lo=True),
-        improvement_factor=vv.num("improvement_factor", dflt.improvement_factor, lo=0.0,
-                                  strict_lo=True),
-    )
+    for i, rr in enumerate(cl.run or []):
+        table = f"closed_loop.run.{i}"
+        sc = _scenario_ref(dia, table, "scenario", rr.scenario, base)
+        runs.append(RunSpec(scenario=sc, label=rr.label or "", overrides=_flatten(rr.overrides or {})))
+    closed = ClosedLoopSpec(runs=runs, duration=cl.duration,
+                            moments=sorted(cl.moments or [0.5, 2.0, 10.0, 25.0, 40.0]),
+                            window=2 * math.pi if cl.window is None else cl.window)
+    checks = _checks(doc, d, runs, dia, base)
+    verdict = VerdictSpec(**(doc.verdict.given() if doc.verdict else {}))
     sweep_dir: Path | None = None
-    if top.has("robustness"):
-        rb = _V(src, "robustness", d["robustness"], _ROBUSTNESS_KEYS)
-        folder = rb.str_("sweep")
-        sweep_dir = _resolve(base, folder)
+    if doc.robustness is not None:
+        sweep_dir = _resolve(base, doc.robustness.sweep)
         if not (sweep_dir / "summary.json").is_file():
-            raise rb.fail("sweep", "the folder of a finished sweep (with summary.json; run fsnn sweep "
-                          "first), relative to the recipe", folder)
+            raise ConfigError(dia.bad("robustness", "sweep", "the folder of a finished sweep (with summary.json; "
+                                      "run fsnn sweep first), relative to the recipe", doc.robustness.sweep))
     hunt_sc: str | None = None
     hunt_model: Path | None = None
-    if top.has("hunting"):
-        hv = _V(src, "hunting", d["hunting"], _HUNTING_KEYS)
-        hunt_sc = _scenario_ref(hv, "scenario", base)
-        if hv.has("model"):
-            mf = hv.str_("model")
-            hunt_model = _resolve(base, mf)
+    if doc.hunting is not None:
+        hunt_sc = _scenario_ref(dia, "hunting", "scenario", doc.hunting.scenario, base)
+        if doc.hunting.model is not None:
+            hunt_model = _resolve(base, doc.hunting.model)
             if not hunt_model.is_file():
-                raise hv.fail("model", "a fitted model file, relative to the recipe", mf)
+                raise ConfigError(dia.bad("hunting", "model", "a fitted model file, relative to the recipe",
+                                          doc.hunting.model))
     machine: dict[str, list[tuple[str, Path]]] = {"replay": [], "twin": []}
-    if top.has("machine"):
-        mv = _V(src, "machine", d["machine"], _MACHINE_KEYS)
+    if doc.machine is not None:
         for key in ("replay", "twin"):
-            files = mv.d.get(key, [])
-            labels = mv.d.get(f"labels_{key}", [])
-            if not (isinstance(files, list) and all(isinstance(x, str) and x.endswith(".toml") for x in files)):
-                raise mv.fail(key, "a list of scenario files (.toml), relative to the recipe", files)
-            if not (isinstance(labels, list) and all(isinstance(x, str) for x in labels)) or (
-                    labels and len(labels) != len(files)):
-                raise mv.fail(f"labels_{key}", f"a list of {len(files)} strings", labels)
+            files = getattr(doc.machine, key) or []
+            labels = getattr(doc.machine, f"labels_{key}") or []
+            if labels and len(labels) != len(files):
+                raise ConfigError(dia.bad("machine", f"labels_{key}", f"a list of {len(files)} strings", labels))
             for i, sc in enumerate(files):
                 pth = _resolve(base, sc)
                 if not pth.is_file():
                     raise ConfigError(f"{src}: [machine].{key} {sc!r}: no such file ({pth})")
                 machine[key].append((labels[i] if labels else "", pth))
-    return Recipe(name=name, title=title, description=description, seed=seed, data=data, fit=fit,
-                  checks=checks, closed_loop=closed, source=src_path, sha256=sha256,
-                  robustness_sweep=sweep_dir, verdict=verdict, hunting_scenario=hunt_sc,
-                  hunting_model=hunt_model, machine_replay=machine["replay"],
-                  machine_twin=machine["twin"])
+    return Recipe(name=name, title=r.title or name, description=r.description or "", seed=seed,
+                  data=data, fit=fit, checks=checks, closed_loop=closed, source=src_path,
+                  sha256=sha256, robustness_sweep=sweep_dir, verdict=verdict,
+                  hunting_scenario=hunt_sc, hunting_model=hunt_model,
+                  machine_replay=machine["replay"], machine_twin=machine["twin"])
 
 
-def _scenario_ref(v: _V, key: str, base: Path) -> str:
+def _scenario_ref(dia: _Dialect, table: str, key: str, sc: str, base: Path) -> str:
     """A scenario file (resolved against the recipe) or a built-in scenario name."""
-    sc = v.str_(key)
     if sc.endswith(".toml") or "/" in sc or os.sep in sc:
         p = _resolve(base, sc)
         if not p.is_file():
-            raise ConfigError(f"{v.src}: [{v.table}].{key} {sc!r}: no such file ({p})")
+            raise ConfigError(f"{dia.src}: [{table}].{key} {sc!r}: no such file ({p})")
         return str(p)
     from ..sim.scenario import builtin_scenarios
 
     names = list(builtin_scenarios())
     if sc not in names:
-        raise v.fail(key, "a scenario file (.toml) or a built-in name, one of "
-                     + ", ".join(repr(n) for n in names), sc)
+        raise ConfigError(dia.bad(table, key, "a scenario file (.toml) or a built-in name, one of "
+                                  + ", ".join(repr(n) for n in names), sc))
     return sc
 
 

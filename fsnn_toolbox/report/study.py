@@ -23,7 +23,7 @@ import numpy as np
 
 from .._repr import short_repr
 from ..errors import ConfigError, FSNNInputError, FSNNWarning
-from .recipe import Recipe
+from .recipe import ChecksMismatchWarning, Recipe
 from .verdict import VerdictRow, closed_loop_rows, identification_rows, slip_mask
 
 __all__ = ["Study", "FitPart", "IdentPart", "Baseline", "RunPart", "VerdictRow", "run_study",
@@ -483,6 +483,8 @@ def _gains(recipe: Recipe, fp: FitPart) -> tuple[Any, Any]:
     from ..design import EpsBound, check_gains, eps_from_residuals, weight_bound
 
     c = recipe.checks
+    for note in c.notices:  # a hand-typed design value that the simulated scenario contradicts
+        warnings.warn(note, ChecksMismatchWarning, stacklevel=2)
     model = fp.result.model
     if c.eps_bound == "fit":
         # 200 resamples: the interval of a high quantile is a side note to eps_N = max |res|
