@@ -22,7 +22,7 @@ from pydantic_core import core_schema
 
 from .errors import ConfigError
 
-__all__ = ["Table", "OneOf", "Dialect", "validate", "validate_table", "json_schema"]
+__all__ = ["Table", "OpenTable", "OneOf", "Dialect", "validate", "validate_table", "json_schema"]
 
 
 class Table(BaseModel):
@@ -40,6 +40,22 @@ class Table(BaseModel):
         dict
         """
         return {k: getattr(self, k) for k in type(self).model_fields if k in self.model_fields_set}
+
+
+class OpenTable(Table):
+    """A table whose keys its own parser checks (friction models, signals, the sweep's
+    dotted keys)."""
+
+    model_config = ConfigDict(strict=True, extra="allow")
+
+    def given(self) -> dict[str, Any]:
+        """The table's keys and values, as given.
+
+        Returns
+        -------
+        dict
+        """
+        return dict(self.model_extra or {})
 
 
 class OneOf:

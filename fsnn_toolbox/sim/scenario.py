@@ -18,9 +18,9 @@ from importlib import resources
 from pathlib import Path
 from typing import Annotated, Any
 
-from pydantic import ConfigDict, Field, field_validator
+from pydantic import Field, field_validator
 
-from .._config import Dialect, OneOf, Table, validate, validate_table
+from .._config import Dialect, OneOf, OpenTable, Table, validate, validate_table
 from .._inputs import CONFIG_MAX_BYTES, regular_input
 from .._names import check_name, name_from_stem
 from .._parse import loads_toml
@@ -347,12 +347,6 @@ class MetricsTable(Table):
     weights_tol: Num = None
     error_tol: Num = None
     min_periods: Num = None
-
-
-class OpenTable(Table):
-    """A table checked by its own parser (friction, signals, replay)."""
-
-    model_config = ConfigDict(strict=True, extra="allow")
 
 
 class ScenarioFile(Table):

@@ -55,10 +55,12 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
+from pydantic import Field
 
+from .._config import Dialect, OneOf, OpenTable, Table, validate
 from .._inputs import CONFIG_MAX_BYTES, regular_input
 from .._names import check_name, name_from_stem
 from .._parse import loads_toml
@@ -101,17 +103,6 @@ FIGURES: dict[str, str] = {
     "stopped_at_s": "s, time of the stop (NaN when not stopped)",
 }
 
-_SWEEP_KEYS = ("name", "description", "scenario", "seed", "samples", "chunk_size")
-_TOP_KEYS = ("sweep", "overrides", "grid", "random", "spec", "bounds", "summary")
-_GRID_KEYS = ("start", "stop", "num", "scale", "values", "relative", "also")
-_RANDOM_KEYS = {
-    "uniform": ("dist", "low", "high", "relative", "also"),
-    "normal": ("dist", "mean", "std", "relative", "also"),
-    "log_uniform": ("dist", "low", "high", "relative", "also"),
-}
-_SPEC_KEYS = ("e_max", "rms_e_max")
-_BOUNDS_KEYS = ("eps_bound", "disturbance_bound", "rtol", "w_bound", "realised_rtol")
-_SUMMARY_KEYS = ("target", "heatmap", "bins", "worst")
 _MAX_RUNS = 100_000_000
 
 
@@ -439,6 +430,139 @@ def _check_key(base: dict[str, Any], key: str, src: str, table: str, *, need_num
                           f"{t[parts[1]]!r}, not a number")
 
 
+# ------------------------------------------------------------------ the sweep spec's schema
+class _Dialect(Dialect):
+    """The sweep spec's wording (the scenario's, with "allowed tables" at the top)."""
+
+    def unknown(self, table: str, keys: list[str], allowed: list[str]) -> str:
+        if not table:
+            return f"{self.src}: unknown key(s) {sorted(keys)}; allowed tables: {allowed}"
+        return super().unknown(table, keys, allowed)
+
+
+_Number = Annotated[float | None, Field(description="a finite number")]
+_NUMERIC = [k for k, v in FIGURES.items() if not v.startswith("bool")]
+
+
+class SweepTable(Table):
+    """``[sweep]``: the scenario swept, the seed and the size of the sweep."""
+
+    name: Any = Field(None, json_schema_extra={"type": "string"})
+    description: str | None = Field(None, description="a string")
+    scenario: Any = Field(None, json_schema_extra={"type": "string"})
+    seed: int | None = Field(None, ge=0, le=2**63 - 1, description=f"an int in [0, {2**63 - 1}]")
+    samples: int | None = Field(None, ge=1, le=_MAX_RUNS, description=f"an int in [1, {_MAX_RUNS}]")
+    chunk_size: int | None = Field(None, ge=1, le=1_000_000, description="an int in [1, 1000000]")
+
+
+class SpecTable(Table):
+    """``[spec]``: the tracking spec a run must meet after learning (rad)."""
+
+    e_max: _Number = None
+    rms_e_max: _Number = None
+
+
+class BoundsTable(Table):
+    """``[bounds]``: the computed (a-priori) bound checked per run."""
+
+    eps_bound: Literal["breakaway"] | float | None = Field(
+        None, description="a number >= 0 (N m) or 'breakaway'")
+    disturbance_bound: _Number = None
+    rtol: _Number = None
+    w_bound: _Number = None
+    realised_rtol: _Number = None
+
+
+class SummaryTable(Table):
+    """``[summary]``: the sensitivity target and the heat maps."""
+
+    target: Annotated[str, OneOf(_NUMERIC)] | None = Field(None, description=f"one of {_NUMERIC}")
+    heatmap: Any = Field(None, json_schema_extra={"type": "array", "items": {"type": "string"},
+                                                  "maxItems": 2})
+    bins: int | None = Field(None, ge=2, le=100, description="an int in [2, 100]")
+    worst: int | None = Field(None, ge=1, le=1000, description="an int in [1, 1000]")
+
+
+class GridRange(Table):
+    """A ``[grid]`` entry given as a table (``values``, or ``start, stop, num[, scale]``)."""
+
+    start: float | None = None
+    stop: float | None = None
+    num: int | None = Field(None, ge=1, le=100000)
+    scale: Literal["linear", "log"] | None = None
+    values: list[float] | None = None
+    relative: bool | None = None
+    also: list[str] | None = None
+
+
+class Uniform(Table):
+    """``dist = "uniform"`` on ``[low, high]``."""
+
+    dist: Literal["uniform"]
+    low: float
+    high: float
+    relative: bool | None = None
+    also: list[str] | None = None
+
+
+class Normal(Table):
+    """``dist = "normal"`` with ``mean`` and ``std``."""
+
+    dist: Literal["normal"]
+    mean: float
+    std: float = Field(ge=0)
+    relative: bool | None = None
+    also: list[str] | None = None
+
+
+class LogUniform(Table):
+    """``dist = "log_uniform"`` on ``[low, high]``, ``low > 0``."""
+
+    dist: Literal["log_uniform"]
+    low: float = Field(gt=0)
+    high: float
+    relative: bool | None = None
+    also: list[str] | None = None
+
+
+class SweepFile(Table):
+    """A sweep spec.  ``[overrides]``, ``[grid]`` and ``[random]`` are keyed by dotted
+    scenario keys, checked against the scenario (:func:`sweep_from_dict`)."""
+
+    sweep: SweepTable | None = None
+    overrides: OpenTable | None = None
+    grid: OpenTable | None = None
+    random: OpenTable | None = None
+    spec: SpecTable | None = None
+    bounds: BoundsTable | None = None
+    summary: SummaryTable | None = None
+
+
+class SweepSchema(SweepFile):
+    """:class:`SweepFile` with the entries of ``[grid]`` and ``[random]`` typed (the JSON
+    Schema for editors; the loader checks those entries with their own messages)."""
+
+    grid: dict[str, list[float] | GridRange] | None = None  # type: ignore[assignment]
+    random: dict[str, Annotated[Uniform | Normal | LogUniform, Field(discriminator="dist")]] | None = None  # type: ignore[assignment]
+
+
+_GRID_KEYS = tuple(GridRange.model_fields)
+_RANDOM_KEYS = {m.model_fields["dist"].annotation.__args__[0]: tuple(m.model_fields)  # type: ignore[union-attr]
+                for m in (Uniform, Normal, LogUniform)}
+
+
+def _nonneg(v: float | None, table: str, key: str, default: float, src: str, *, positive: bool = False) -> float:
+    """A ``[spec]``/``[bounds]`` number: finite (or NaN: not given), > 0 or >= 0."""
+    v = default if v is None else v
+    if math.isinf(v):
+        raise ConfigError(f"{src}: {table}.{key} must be a finite number, got {v!r}")
+    if positive and math.isfinite(v) and not v > 0:
+        raise ConfigError(f"{src}: {table}.{key} must be > 0, got {v!r}")
+    if not positive and math.isfinite(v) and v < 0:
+        raise ConfigError(f"{src}: {table}.{key} must be >= 0, got {v!r}")
+    return v
+
+
 def _grid_param(key: str, v: Any, src: str) -> SweepParameter:
     relative = False
     also: tuple[str, ...] = ()
@@ -522,38 +646,6 @@ def _keys(v: Any, name: str, src: str) -> tuple[str, ...]:
     return tuple(v)
 
 
-def _table(d: dict[str, Any], name: str, allowed: tuple[str, ...] | None, src: str) -> dict[str, Any]:
-    t = d.get(name, {})
-    if not isinstance(t, dict):
-        raise ConfigError(f"{src}: [{name}] must be a table")
-    if allowed is not None:
-        unknown = set(t) - set(allowed)
-        if unknown:
-            raise ConfigError(f"{src}: unknown key(s) {sorted(f'{name}.{k}' for k in unknown)}; "
-                              f"allowed in [{name}]: {list(allowed)}")
-    return t
-
-
-def _opt_num(t: dict[str, Any], table: str, key: str, default: float, src: str, *,
-             positive: bool = False) -> float:
-    v = t.get(key, default)
-    if not _is_num(v) and not (isinstance(v, float) and math.isnan(v)):
-        raise ConfigError(f"{src}: {table}.{key} must be a finite number, got {v!r}")
-    v = float(v)
-    if positive and math.isfinite(v) and not v > 0:
-        raise ConfigError(f"{src}: {table}.{key} must be > 0, got {v!r}")
-    if not positive and math.isfinite(v) and v < 0:
-        raise ConfigError(f"{src}: {table}.{key} must be >= 0, got {v!r}")
-    return v
-
-
-def _int(t: dict[str, Any], key: str, default: int, lo: int, hi: int, src: str) -> int:
-    v = t.get(key, default)
-    if not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
-        raise ConfigError(f"{src}: sweep.{key} must be an int in [{lo}, {hi}], got {v!r}")
-    return int(v)
-
-
 def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str | Path | None = None) -> SweepSpec:
     """Build a :class:`SweepSpec` from its dict (TOML) form.
 
@@ -580,11 +672,9 @@ def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str |
     src = source
     if not isinstance(d, dict):
         raise ConfigError(f"{src}: a sweep spec must be a table")
-    unknown = set(d) - set(_TOP_KEYS)
-    if unknown:
-        raise ConfigError(f"{src}: unknown key(s) {sorted(unknown)}; allowed tables: {list(_TOP_KEYS)}")
-    sw = _table(d, "sweep", _SWEEP_KEYS, src)
-    if "scenario" not in sw or not isinstance(sw["scenario"], str):
+    doc = validate(SweepFile, d, _Dialect(src))
+    sw = doc.sweep.given() if doc.sweep else {}
+    if not isinstance(sw.get("scenario"), str):
         raise ConfigError(f"{src}: sweep.scenario is required: a scenario TOML path or one of "
                           f"{list(builtin_scenarios())}")
     sc_name = sw["scenario"]
@@ -595,7 +685,7 @@ def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str |
         raise ConfigError(f"{src}: sweep.scenario {sc_name!r}: no such file (relative to the spec) "
                           f"nor shipped scenario {list(builtin_scenarios())}")
     scenario = load_scenario(sc_path if sc_path.exists() else sc_name)
-    ov = _table(d, "overrides", None, src)
+    ov = doc.overrides.given() if doc.overrides else {}
     base = scenario.to_dict()
     for key in ov:
         _check_key(base, key, src, "overrides", need_number=False, allow_missing=True)
@@ -605,8 +695,8 @@ def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str |
         except (ConfigError, ValueError) as exc:
             raise ConfigError(f"{src}: [overrides]: {exc}") from None
         base = scenario.to_dict()
-    grid = tuple(_grid_param(k, v, src) for k, v in _table(d, "grid", None, src).items())
-    rand = tuple(_random_param(k, v, src) for k, v in _table(d, "random", None, src).items())
+    grid = tuple(_grid_param(k, v, src) for k, v in (doc.grid.given() if doc.grid else {}).items())
+    rand = tuple(_random_param(k, v, src) for k, v in (doc.random.given() if doc.random else {}).items())
     seen: set[str] = set()
     flat: dict[str, Any] = {}
     for p in grid + rand:
@@ -618,54 +708,34 @@ def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str |
             _check_key(base, key, src, table, need_number=p.relative, allow_missing=not p.relative)
             if p.relative:
                 flat[key] = float(_scenario_value(base, key, src, table))
-    seed = _int(sw, "seed", 0, 0, 2**63 - 1, src)
-    samples = _int(sw, "samples", 1, 1, _MAX_RUNS, src)
+    samples = sw.get("samples", 1)
     if not rand and "samples" in sw and samples != 1:
         raise ConfigError(f"{src}: sweep.samples = {samples} needs a [random] table (without one, "
                           "every sample of a grid point would be the same run)")
-    chunk = _int(sw, "chunk_size", 100, 1, 1_000_000, src)
     name = (check_name(sw["name"], "sweep.name", src) if "name" in sw
             else name_from_stem(Path(source).stem, "sweep") if str(source).endswith(".toml") else "sweep")
-    desc = sw.get("description", "")
-    if not isinstance(desc, str):
-        raise ConfigError(f"{src}: sweep.description must be a string")
-    st = _table(d, "spec", _SPEC_KEYS, src)
-    bt = _table(d, "bounds", _BOUNDS_KEYS, src)
-    eps: float | str = bt.get("eps_bound", "breakaway")
-    if isinstance(eps, str):
-        if eps != "breakaway":
-            raise ConfigError(f"{src}: bounds.eps_bound must be a number >= 0 (N m) or 'breakaway', got {eps!r}")
-    elif not (_is_num(eps) and eps >= 0):
+    st = doc.spec or SpecTable.model_validate({})
+    bt = doc.bounds or BoundsTable.model_validate({})
+    eps = "breakaway" if bt.eps_bound is None else bt.eps_bound
+    if not (eps == "breakaway" or (math.isfinite(eps) and eps >= 0)):
         raise ConfigError(f"{src}: bounds.eps_bound must be a number >= 0 (N m) or 'breakaway', got {eps!r}")
-    else:
-        eps = float(eps)
-    sm = _table(d, "summary", _SUMMARY_KEYS, src)
-    target = sm.get("target", "max_e_last")
-    numeric = [k for k, v in FIGURES.items() if not v.startswith("bool")]
-    if target not in numeric:
-        raise ConfigError(f"{src}: summary.target must be one of {numeric}, got {target!r}")
+    sm = doc.summary.given() if doc.summary else {}
     hm = sm.get("heatmap", [])
     keys = [p.key for p in grid + rand]
     if not (isinstance(hm, list) and (len(hm) == 0 or (len(hm) == 2 and all(k in keys for k in hm)))):
         raise ConfigError(f"{src}: summary.heatmap must be two of the swept keys {keys}, got {hm!r}")
-    bins = sm.get("bins", 8)
-    if not (isinstance(bins, int) and not isinstance(bins, bool) and 2 <= bins <= 100):
-        raise ConfigError(f"{src}: summary.bins must be an int in [2, 100], got {bins!r}")
-    worst = sm.get("worst", 5)
-    if not (isinstance(worst, int) and not isinstance(worst, bool) and 1 <= worst <= 1000):
-        raise ConfigError(f"{src}: summary.worst must be an int in [1, 1000], got {worst!r}")
     spec = SweepSpec(
-        name=name, scenario=scenario, grid=grid, random=rand, seed=seed, samples=samples,
-        chunk_size=chunk,
-        e_max=_opt_num(st, "spec", "e_max", math.nan, src, positive=True),
-        rms_e_max=_opt_num(st, "spec", "rms_e_max", math.nan, src, positive=True),
+        name=name, scenario=scenario, grid=grid, random=rand, seed=sw.get("seed", 0), samples=samples,
+        chunk_size=sw.get("chunk_size", 100),
+        e_max=_nonneg(st.e_max, "spec", "e_max", math.nan, src, positive=True),
+        rms_e_max=_nonneg(st.rms_e_max, "spec", "rms_e_max", math.nan, src, positive=True),
         eps_bound=eps,
-        disturbance_bound=_opt_num(bt, "bounds", "disturbance_bound", 0.0, src),
-        w_bound=_opt_num(bt, "bounds", "w_bound", math.nan, src),
-        rtol=_opt_num(bt, "bounds", "rtol", 1e-3, src),
-        realised_rtol=_opt_num(bt, "bounds", "realised_rtol", 0.1, src),
-        target=target, heatmap=tuple(hm), bins=bins, worst=worst, source=src, description=desc,
-        _base=flat,
+        disturbance_bound=_nonneg(bt.disturbance_bound, "bounds", "disturbance_bound", 0.0, src),
+        w_bound=_nonneg(bt.w_bound, "bounds", "w_bound", math.nan, src),
+        rtol=_nonneg(bt.rtol, "bounds", "rtol", 1e-3, src),
+        realised_rtol=_nonneg(bt.realised_rtol, "bounds", "realised_rtol", 0.1, src),
+        target=sm.get("target", "max_e_last"), heatmap=tuple(hm), bins=sm.get("bins", 8),
+        worst=sm.get("worst", 5), source=src, description=sw.get("description", ""), _base=flat,
     )
     if spec.n_runs > _MAX_RUNS:
         raise ConfigError(f"{src}: {spec.n_runs} runs (grid {spec.grid_size} x samples {samples}) "
