@@ -18,6 +18,7 @@ import typing
 from typing import Any
 
 from pydantic import BaseModel, ConfigDict, GetCoreSchemaHandler, GetJsonSchemaHandler, ValidationError
+from pydantic.json_schema import GenerateJsonSchema
 from pydantic_core import core_schema
 
 from .errors import ConfigError
@@ -260,7 +261,20 @@ def validate_table(model: type[Table], name: str, value: Any, dialect: Dialect) 
                                    (name,))) from None
 
 
-def json_schema(model: type[BaseModel], title: str) -> dict[str, Any]:
+class _TomlSchema(GenerateJsonSchema):
+    """JSON Schema of a TOML format: TOML has no null, so an optional key is just absent."""
+
+    def nullable_schema(self, schema: Any) -> Any:
+        return self.generate_inner(schema["schema"])
+
+    def default_schema(self, schema: Any) -> Any:
+        out = super().default_schema(schema)
+        if "default" in out and out["default"] is None:
+            del out["default"]
+        return out
+
+
+def json_schema(model: type[BaseModel], title: str, *, toml: bool = True) -> dict[str, Any]:
     """The JSON Schema (draft 2020-12) of a format, for editors.
 
     Parameters
@@ -269,10 +283,12 @@ def json_schema(model: type[BaseModel], title: str) -> dict[str, Any]:
         The document's model.
     title : str
         The schema's title.
+    toml : bool
+        A TOML format (optional keys are absent, never null); False for JSON formats.
 
     Returns
     -------
     dict
     """
-    schema = model.model_json_schema()
+    schema = model.model_json_schema(schema_generator=_TomlSchema if toml else GenerateJsonSchema)
     return {"$schema": "https://json-schema.org/draft/2020-12/schema", **schema, "title": title}

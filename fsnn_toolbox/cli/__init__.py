@@ -33,6 +33,7 @@ COMMANDS: dict[str, str] = {
     "export": "export",
     "hunting": "hunting",
     "completion": "completion",
+    "schema": "schema",
 }
 
 
