@@ -140,3 +140,16 @@ def test_with_overrides_refuses_as_the_file_would(ov, message):
     with pytest.raises(ConfigError) as exc:
         load_scenario("paper_n2").with_overrides(ov)
     assert str(exc.value).startswith(message)
+
+
+def test_the_taplo_rules_name_shipped_schemas_that_the_files_they_match_satisfy():
+    jsonschema = pytest.importorskip("jsonschema")
+    rules = tomllib.loads((ROOT / ".taplo.toml").read_text(encoding="utf-8"))["rule"]
+    assert len(rules) == 3
+    for rule in rules:
+        schema = (ROOT / rule["schema"]["path"]).resolve()
+        validator = jsonschema.Draft202012Validator(__import__("json").loads(schema.read_text(encoding="utf-8")))
+        files = [p for pattern in rule["include"] for p in ROOT.glob(pattern)]
+        assert files, rule
+        for p in files:
+            assert validator.is_valid(tomllib.loads(p.read_text(encoding="utf-8"))), (p, schema.name)
