@@ -23,6 +23,7 @@ __all__ = [
     "MissingExtraError",
     "FSNNWarning",
     "IllConditionedWarning",
+    "ScenarioMismatchWarning",
 ]
 
 
@@ -85,6 +86,11 @@ class FSNNWarning(UserWarning):
 
 class IllConditionedWarning(FSNNWarning):
     """A least-squares problem was ill-conditioned and was regularised."""
+
+
+class ScenarioMismatchWarning(FSNNWarning):
+    """A design value typed in a recipe's ``[checks]`` or a sweep's ``[bounds]`` disagrees
+    with the scenario that is simulated (the check then describes another loop)."""
 
 
 def param_error(owner: str, name: str, expected: str, got: object) -> ParameterError:

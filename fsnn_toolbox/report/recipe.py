@@ -45,18 +45,13 @@ from typing import Any
 from .._config import Dialect, validate
 from .._inputs import CONFIG_MAX_BYTES, regular_input
 from .._parse import loads_toml
-from ..errors import ConfigError, FSNNWarning
+from ..errors import ConfigError
 from .schema import BASELINE_MODELS, ClosedLoopTable, RecipeFile
 
 __all__ = ["Recipe", "DataSpec", "FitSpec", "ChecksSpec", "RunSpec", "ClosedLoopSpec",
-           "VerdictSpec", "load_recipe", "recipe_from_dict", "BASELINE_MODELS", "ChecksMismatchWarning"]
+           "VerdictSpec", "load_recipe", "recipe_from_dict", "BASELINE_MODELS"]
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
-
-
-class ChecksMismatchWarning(FSNNWarning):
-    """A value typed in ``[checks]`` differs from the scenario the checks describe (the
-    report then checks a loop other than the one it simulates)."""
 
 
 @dataclass(frozen=True)

@@ -22,8 +22,8 @@ from typing import Any
 import numpy as np
 
 from .._repr import short_repr
-from ..errors import ConfigError, FSNNInputError, FSNNWarning
-from .recipe import ChecksMismatchWarning, Recipe
+from ..errors import ConfigError, FSNNInputError, FSNNWarning, ScenarioMismatchWarning
+from .recipe import Recipe
 from .verdict import VerdictRow, closed_loop_rows, identification_rows, slip_mask
 
 __all__ = ["Study", "FitPart", "IdentPart", "Baseline", "RunPart", "VerdictRow", "run_study",
@@ -484,7 +484,7 @@ def _gains(recipe: Recipe, fp: FitPart) -> tuple[Any, Any]:
 
     c = recipe.checks
     for note in c.notices:  # a hand-typed design value that the simulated scenario contradicts
-        warnings.warn(note, ChecksMismatchWarning, stacklevel=2)
+        warnings.warn(note, ScenarioMismatchWarning, stacklevel=2)
     model = fp.result.model
     if c.eps_bound == "fit":
         # 200 resamples: the interval of a high quantile is a side note to eps_N = max |res|

@@ -53,6 +53,7 @@ import itertools
 import json
 import math
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -63,7 +64,7 @@ from .._config import Dialect, validate
 from .._inputs import CONFIG_MAX_BYTES, regular_input
 from .._names import check_name, name_from_stem
 from .._parse import loads_toml
-from ..errors import ConfigError
+from ..errors import ConfigError, ScenarioMismatchWarning
 from .schema import FIGURES, GRID_KEYS, MAX_RUNS, RANDOM_KEYS, BoundsTable, SpecTable, SweepFile
 
 __all__ = ["SweepParameter", "SweepSpec", "load_sweep", "sweep_from_dict", "DISTRIBUTIONS",
@@ -168,7 +169,7 @@ class SweepSpec:
     eps_bound : float or str
         ``eps_N`` in N m for the computed bound, or ``"breakaway"``.
     disturbance_bound : float
-        ``b_d``, N m.
+        ``b_d``, N m (default: sup |d(t)| of the scenario's disturbance).
     w_bound : float
         ``W_B`` (N m) for the sigma/e-mod/projection bounds (NaN: not given).
     rtol : float
@@ -191,6 +192,9 @@ class SweepSpec:
     description : str
     _base : dict
         Internal: the base scenario's flattened values (dotted keys), for relative draws.
+    notices : tuple of str
+        Typed ``[bounds]`` values that the scenario contradicts (also warned as
+        :class:`~fsnn_toolbox.errors.ScenarioMismatchWarning`).
     """
 
     name: str
@@ -214,6 +218,7 @@ class SweepSpec:
     source: str = "sweep"
     description: str = ""
     _base: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    notices: tuple[str, ...] = field(default=(), repr=False, compare=False)
 
     @property
     def parameters(self) -> tuple[SweepParameter, ...]:
@@ -408,6 +413,25 @@ class _Dialect(Dialect):
         return super().unknown(table, keys, allowed)
 
 
+def _disturbance_bound(given: float | None, scenario: Any, swept: tuple[SweepParameter, ...], src: str,
+                       notices: list[str]) -> float:
+    """``b_d`` of the bound: given, or sup |d(t)| of the scenario's disturbance."""
+    lo, hi = scenario.disturbance.bounds()[0]
+    sup = max(abs(lo), abs(hi))
+    varied = [k for p in swept for k in (p.key, *p.also) if k.split(".")[0] == "disturbance"]
+    if given is None:
+        if varied or not math.isfinite(sup):
+            why = f"[grid]/[random] sweep {varied[0]}" if varied else "the scenario's disturbance is unbounded"
+            raise ConfigError(f"{src}: bounds.disturbance_bound is required: {why} (b_d must bound "
+                              "|d(t)| of every run, N m)")
+        return sup
+    b = _nonneg(given, "bounds", "disturbance_bound", 0.0, src)
+    if b < sup * (1 - 1e-9):
+        notices.append(f"bounds.disturbance_bound = {b:g} N m is below sup |d(t)| = {sup:g} N m of the "
+                       f"scenario's disturbance: the computed bound does not cover the simulated runs")
+    return b
+
+
 def _nonneg(v: float | None, table: str, key: str, default: float, src: str, *, positive: bool = False) -> float:
     """A ``[spec]``/``[bounds]`` number: finite (or NaN: not given), > 0 or >= 0."""
     v = default if v is None else v
@@ -571,6 +595,7 @@ def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str |
                           "every sample of a grid point would be the same run)")
     name = (check_name(sw["name"], "sweep.name", src) if "name" in sw
             else name_from_stem(Path(source).stem, "sweep") if str(source).endswith(".toml") else "sweep")
+    notices: list[str] = []
     st = doc.spec or SpecTable.model_validate({})
     bt = doc.bounds or BoundsTable.model_validate({})
     eps = "breakaway" if bt.eps_bound is None else bt.eps_bound
@@ -587,13 +612,16 @@ def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str |
         e_max=_nonneg(st.e_max, "spec", "e_max", math.nan, src, positive=True),
         rms_e_max=_nonneg(st.rms_e_max, "spec", "rms_e_max", math.nan, src, positive=True),
         eps_bound=eps,
-        disturbance_bound=_nonneg(bt.disturbance_bound, "bounds", "disturbance_bound", 0.0, src),
+        disturbance_bound=_disturbance_bound(bt.disturbance_bound, scenario, grid + rand, src, notices),
         w_bound=_nonneg(bt.w_bound, "bounds", "w_bound", math.nan, src),
         rtol=_nonneg(bt.rtol, "bounds", "rtol", 1e-3, src),
         realised_rtol=_nonneg(bt.realised_rtol, "bounds", "realised_rtol", 0.1, src),
         target=sm.get("target", "max_e_last"), heatmap=tuple(hm), bins=sm.get("bins", 8),
         worst=sm.get("worst", 5), source=src, description=sw.get("description", ""), _base=flat,
+        notices=tuple(notices),
     )
+    for note in notices:
+        warnings.warn(note, ScenarioMismatchWarning, stacklevel=2)
     if spec.n_runs > MAX_RUNS:
         raise ConfigError(f"{src}: {spec.n_runs} runs (grid {spec.grid_size} x samples {samples}) "
                           f"is more than {MAX_RUNS}")
