@@ -16,6 +16,7 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 from .._config import Dialect, validate, validate_table
@@ -207,7 +208,9 @@ class Scenario:
             if path[0] not in changed:
                 if path[0] not in parts or not isinstance(parts[path[0]], dict):
                     raise self._no_table(key, path[0])
-                changed[path[0]] = copy.deepcopy(parts[path[0]])
+                # a table's own keys are replaced, deeper ones edited in place: copy as deep
+                changed[path[0]] = (dict(parts[path[0]]) if len(path) == 2
+                                    else copy.deepcopy(parts[path[0]]))
             node = changed[path[0]]
             if not isinstance(node, dict):
                 raise self._no_table(key, path[0])
@@ -221,6 +224,15 @@ class Scenario:
     def _no_table(self, key: str, p: str) -> ConfigError:
         tables = sorted(k for k, v in self.to_dict().items() if isinstance(v, dict))
         return ConfigError(f"override {key!r}: no table {p!r} (tables: {tables})")
+
+
+#: the controller keys that decide its FSNN basis (and the initial weights checked against it)
+_BASIS_KEYS = ("kind", "inputs", "domains", "base_frequency", "n_harmonics", "form", "jump", "jump_kind",
+               "stribeck_velocity", "initial_weights")
+
+
+def _same_basis(a: Controller, b: Controller) -> bool:
+    return all(getattr(a, k) == getattr(b, k) for k in _BASIS_KEYS)
 
 
 def _given(doc: Any, table: str) -> dict[str, Any]:
@@ -266,7 +278,7 @@ def _build(d: dict[str, Any], src: str, old: Scenario | None, changed: frozenset
         if unknown:
             raise ConfigError(Dialect(src).unknown("", unknown, list(ScenarioFile.model_fields)))
         tables = {*changed, "plant"} if "friction" in changed else changed
-        doc = ScenarioFile.model_construct(**{
+        doc = SimpleNamespace(**{
             k: validate_table(ScenarioFile, k, d[k], Dialect(src)) if k in tables and k in d else None
             for k in ScenarioFile.model_fields if k not in ("name", "description")})
     base = Path(src).parent if src.endswith(".toml") else None
@@ -363,7 +375,8 @@ def _build(d: dict[str, Any], src: str, old: Scenario | None, changed: frozenset
             except ConfigError as exc:
                 raise ConfigError(f"{src}: {exc}") from None
     sc = Scenario(plant, ref, controller, law, time, dist, initial, metrics, name, desc, replay)
-    if controller.has_fsnn and new("controller", "reference"):
+    if controller.has_fsnn and (old is None or "reference" in changed
+                                or not _same_basis(controller, old.controller)):
         try:
             basis = controller.build_basis(ref.bounds())
         except (ConfigError, ValueError) as exc:
