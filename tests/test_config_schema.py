@@ -84,7 +84,8 @@ def test_one_line_messages_name_the_key(doc, message):
 
 OVERRIDES = [{"controller.kv": 3.0}, {"controller.lam": 9.0, "law.sigma": 0.01}, {"friction.fc": 5.0},
              {"plant.inertia": 0.01}, {"time.step": 1e-3}, {"metrics.last_window": 1.0},
-             {"friction": {"model": "none"}}, {"name": "x2", "initial.q": 0.1}]
+             {"friction": {"model": "none"}}, {"name": "x2", "initial.q": 0.1},
+             {"controller.n_harmonics": 3}, {"controller.kind": "pd"}]
 
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
@@ -126,6 +127,17 @@ def test_with_overrides_rebuilds_only_the_tables_it_changes(monkeypatch):
     assert out.controller.kv == 3.0 and out.reference is sc.reference and out.plant is sc.plant
     with pytest.raises(AssertionError, match="parsed again"):
         sc.with_overrides({"reference.interpolation": "linear"})
+
+
+def test_a_basis_change_is_checked_against_the_initial_weights():
+    from fsnn_toolbox.sim import load_scenario
+
+    base = load_scenario("paper_n2")
+    n = base.controller.build_basis(base.reference.bounds()).n_neurons
+    sc = base.with_overrides({"controller.initial_weights": [0.0] * n})
+    assert sc.with_overrides({"controller.kv": 2.5}).controller.initial_weights == (0.0,) * n
+    with pytest.raises(ConfigError, match=rf"controller.initial_weights has {n} values but the basis has 101"):
+        sc.with_overrides({"controller.n_harmonics": 5})
 
 
 @pytest.mark.parametrize("ov, message", [
