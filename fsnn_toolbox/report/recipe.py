@@ -165,6 +165,15 @@ class ChecksSpec:
     ``eps_bound`` is a number (N m) or ``"fit"`` (``max |residual|`` of the fit on the
     estimation and validation parts, with the fitted weights' norm as ``W_B``).  Every
     other key is passed through under the same name (SI units, see ``check_gains``).
+    ``inertia``, ``damping``, ``kv`` and ``lam`` default to the values of the scenario the
+    checks describe (``scenario``).
+
+    Attributes
+    ----------
+    scenario : str or None
+        That scenario: ``[checks].scenario``, else the first ``[[closed_loop.run]]``'s.
+    notices : tuple of str
+        Typed values that disagree with it (warned when the study runs).
     """
 
     inertia: float

@@ -28,7 +28,7 @@ A sweep spec sits beside a scenario file and names it::
 
     [bounds]                     # the computed (a-priori) Lyapunov bound checked per run
     eps_bound = 1.0              # N m, or "breakaway" (eps_N = F_s of each run's friction)
-    disturbance_bound = 0.0      # N m
+    disturbance_bound = 0.0      # N m (default: sup |d(t)| of the scenario's disturbance)
     rtol = 1e-3                  # slack of the comparison (see design.crosscheck_simulation)
     realised_rtol = 0.1          # slack of sup|r| against the realised torque error / (K_v + B)
 
