@@ -119,12 +119,15 @@ def compile_notice(*stages: str) -> None:
 
     from .._progress import compile_notice as _notice
 
-    _notice([importlib.import_module(f"fsnn_toolbox.{st}._kernels") for st in stages],
-            [k for st in stages for k in _ENTRY_KERNELS[st]])
+    mods = dict.fromkeys(_ENTRY_KERNELS[st][0] for st in stages)
+    _notice([importlib.import_module(m) for m in mods], [k for st in stages for k in _ENTRY_KERNELS[st][1]])
 
 
-#: the kernels each stage's work calls from Python (their helpers are compiled into them)
-_ENTRY_KERNELS = {"model": ("phi_matrix", "phi_rows"), "sim": ("_loop_core",), "sweep": ("sweep_batch",)}
+#: the kernel module and the kernels each stage's work calls from Python (their helpers are
+#: compiled into them); the sweep runs on the sim stage's batch kernel
+_ENTRY_KERNELS = {"model": ("fsnn_toolbox.model._kernels", ("phi_matrix", "phi_rows")),
+                  "sim": ("fsnn_toolbox.sim._kernels", ("_loop_core",)),
+                  "sweep": ("fsnn_toolbox.sim._kernels", ("closed_loop_batch",))}
 
 
 def one_line(message: object) -> str:

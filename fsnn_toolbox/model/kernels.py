@@ -20,15 +20,15 @@ from __future__ import annotations
 
 from typing import Any
 
+from .._jitcache import guard_cache
 from . import _kernels as _impl
 from ._kernels import delta_epoch, phi_matrix, phi_row, phi_rows
 from .basis import FourierBasis
 
-__all__ = ["phi_row", "phi_matrix", "phi_rows", "delta_epoch", "basis_kernel_args", "SOURCE"]
+__all__ = ["phi_row", "phi_matrix", "phi_rows", "delta_epoch", "basis_kernel_args"]
 
-#: the source file of the kernels re-exported here (a dependency of every kernel that
-#: compiles them in; see :func:`fsnn_toolbox._jitcache.guard_cache`)
-SOURCE: str = str(_impl.__file__)
+# a kernel that names this module as a dependency depends on the implementation's source
+guard_cache(__name__, [_impl])
 
 
 def basis_kernel_args(basis: FourierBasis | None) -> tuple[Any, ...]:

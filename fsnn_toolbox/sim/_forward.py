@@ -31,20 +31,11 @@ import math
 import numba as nb
 import numpy as np
 
-from .._jitcache import drop_stale_cache
+from .._jitcache import guard_cache
+from . import _kernels
 from ._kernels import _interval, friction_dir
 
 __all__ = ["friction_dir", "forward_run", "forward_windows", "static_band"]
-
-def _deps() -> list[str]:
-    import os
-
-    here = os.path.dirname(os.path.abspath(__file__))
-    return [os.path.join(here, "_kernels.py"), os.path.join(here, os.pardir, "model", "_kernels.py")]
-
-
-# this module compiles in phi_row (model stage) and the exact step (sim/_kernels.py)
-drop_stale_cache(__file__, _deps())
 
 
 @nb.njit(cache=True, nogil=True)
@@ -108,3 +99,7 @@ def static_band(q, c0, c1, use_phi, xsel, center, omega, lo, hi, nh, form, jidx,
     fp = friction_dir(1.0, 0.0, q, c0, c1, use_phi, xsel, center, omega, lo, hi, nh, form, jidx,
                       jkind, jvs, w, xin, work, phi)
     return fn, fp
+
+
+# the exact stick-slip step (sim/_kernels.py) and through it the basis are compiled in
+guard_cache(__name__, [_kernels])

@@ -32,44 +32,29 @@ Numerical scheme (``mode``)
 from __future__ import annotations
 
 import math
-import os
 
 import numba as nb
 import numpy as np
 
-from .._jitcache import drop_stale_cache
-from ..model._kernels import phi_row as _phi_row_dispatcher
-
-# numba keys a cache on the source file of the cached function only; the loop below compiles
-# ``phi_row`` (from the model stage) into itself, so an edit there must drop this cache
-drop_stale_cache(__file__, [os.path.join(os.path.dirname(os.path.abspath(__file__)), os.pardir, "model",
-                                         "_kernels.py")])
+from .._jitcache import guard_cache
+from ..model import kernels as _model_kernels
+from . import layout as L
+from .layout import N_ACC, N_SIGNALS, SIGNAL_NAMES, STATUS_TEXT
 
 # The one implementation of the basis (model stage), compiled here with inline="always" so
 # that the per-step call does not pay the array-argument reference counting of a call
 # boundary (about 2x on the 17-neuron loop).  Same source, same features bit for bit.
+_phi_row_dispatcher = _model_kernels.phi_row
 phi_row = nb.njit(cache=True, nogil=True, inline="always")(
     getattr(_phi_row_dispatcher, "py_func", _phi_row_dispatcher))  # plain function when JIT is off
 
 __all__ = ["FK_MODEL", "friction_dir", "closed_loop", "scratch_size", "closed_loop_batch", "control_law", "friction_curve",
-           "plant_step", "signal_eval", "N_SIGNALS", "SIGNAL_NAMES", "N_ACC", "STATUS_TEXT"]
+           "plant_step", "signal_eval", "hunting_figures", "trace_start", "N_SIGNALS", "SIGNAL_NAMES", "N_ACC",
+           "STATUS_TEXT"]
 
 _JIT = {"cache": True, "nogil": True}
 _INLINE = {"cache": True, "nogil": True, "inline": "always"}
 
-#: logged columns, in order
-SIGNAL_NAMES = ("t", "q", "q_dot", "q_d", "q_d_dot", "e", "e_dot", "r", "tau", "tau_pd",
-                "tau_fsnn", "friction", "disturbance", "w_norm", "z")
-N_SIGNALS = len(SIGNAL_NAMES)
-#: accumulators: sse_all, n_all, sse_first, n_first, sse_last, n_last, sse_fric_last, max|e|
-N_ACC = 8
-STATUS_TEXT = {
-    0: "ok",
-    1: "the plant state (q, q_dot) became non-finite",
-    2: "the velocity exceeded the blow-up limit",
-    3: "the control torque became non-finite or exceeded the blow-up limit",
-    4: "the adaptive weights became non-finite",
-}
 _TAU_BLOWUP = 1e9
 
 
@@ -535,8 +520,8 @@ def control_law(ckind, cp, pp, fkind, fp, q, v, z, xi, rs, xsel, xin,
                 center, omega, lo, hi, nh, form, jidx, jkind, jvs, work, w, phi, out):  # pragma: no cover
     """Evaluate the controller at one instant.
 
-    ``rs = [q_d, q_d', q_d'']``.  ``cp = [kv, lam, J_hat, B_hat, kp, kd]``;
-    ``pp = [J, B, tau_max, ...]``.  Controller kinds: 0 open loop, 1 PD (``K_v r``),
+    ``rs = [q_d, q_d', q_d'']``; ``cp``, ``pp`` and the controller kinds as named in
+    :mod:`fsnn_toolbox.sim.layout` (``CP_*``, ``PP_*``, ``CK_*``).  Controller kinds: 0 open loop, 1 PD (``K_v r``),
     2 partial inverse dynamics, 3 PD + FSNN (with the partial inverse dynamics),
     4 regressor adaptive (``theta = [J, B, Fc]``), 5 exact compensation, 6 spring-damper
     (``kp e + kd e'``), 7 the drive's cascade ``G kv (kp e - q')`` with
@@ -546,10 +531,11 @@ def control_law(ckind, cp, pp, fkind, fp, q, v, z, xi, rs, xsel, xin,
     cascade with a PI velocity loop, ``cp[6] = G ki``: added only when ``cp[6] != 0``, so
     a cascade without ``ki`` gives the same bits as before).  Fills
     ``phi`` (features or regressor) and writes
-    ``out = [tau (saturated), tau_pd, tau_adaptive, k (velocity gain inside tau), r, e, e']``.
+    ``out`` (``CL_*``) ``= [tau (saturated), tau_pd, tau_adaptive, k (velocity gain inside
+    tau), r, e, e']``.
     """
-    kv = cp[0]
-    lam = cp[1]
+    kv = cp[L.CP_KV]
+    lam = cp[L.CP_LAM]
     e = rs[0] - q
     ed = rs[1] - v
     r = ed + lam * e
@@ -557,22 +543,22 @@ def control_law(ckind, cp, pp, fkind, fp, q, v, z, xi, rs, xsel, xin,
     tau_ad = 0.0
     k = kv
     tau = 0.0
-    if ckind == 0:
+    if ckind == L.CK_OPEN_LOOP:
         tau_pd = 0.0
         k = 0.0
-    elif ckind == 1:
+    elif ckind == L.CK_PD:
         tau = tau_pd
-    elif ckind == 2 or ckind == 3 or ckind == 7 or ckind == 8:
-        if ckind == 7 or ckind == 8:
+    elif ckind == L.CK_INVERSE_DYNAMICS or ckind == L.CK_PD_FSNN or ckind == L.CK_CASCADE or ckind == L.CK_CASCADE_FSNN:
+        if ckind == L.CK_CASCADE or ckind == L.CK_CASCADE_FSNN:
             tau_pd = kv * (lam * e - v)
-            if cp.shape[0] > 6 and cp[6] != 0.0:
-                tau_pd += cp[6] * xi
+            if cp.shape[0] > L.CP_KI and cp[L.CP_KI] != 0.0:
+                tau_pd += cp[L.CP_KI] * xi
             tau = tau_pd
             k = kv
         else:
-            tau = cp[2] * (rs[2] + lam * ed) + cp[3] * (rs[1] + lam * e) + tau_pd
-            k = kv + cp[2] * lam
-        if ckind == 3 or ckind == 8:
+            tau = cp[L.CP_J_HAT] * (rs[2] + lam * ed) + cp[L.CP_B_HAT] * (rs[1] + lam * e) + tau_pd
+            k = kv + cp[L.CP_J_HAT] * lam
+        if ckind == L.CK_PD_FSNN or ckind == L.CK_CASCADE_FSNN:
             for i in range(xsel.shape[0]):
                 code = xsel[i]
                 if code == 0:
@@ -609,53 +595,53 @@ def control_law(ckind, cp, pp, fkind, fp, q, v, z, xi, rs, xsel, xin,
                 s0 += w[i] * phi[i]
             tau_ad = (s0 + s1) + (s2 + s3)
             tau += tau_ad
-    elif ckind == 4:
+    elif ckind == L.CK_REGRESSOR:
         phi[0] = rs[2] + lam * ed
         phi[1] = rs[1] + lam * e
         phi[2] = 1.0 if rs[1] > 0.0 else (-1.0 if rs[1] < 0.0 else 0.0)
         tau_ad = w[0] * phi[0] + w[1] * phi[1] + w[2] * phi[2]
         tau = tau_ad + tau_pd
         k = kv + w[0] * lam
-    elif ckind == 5:
+    elif ckind == L.CK_EXACT:
         # the true friction at the measured velocity; at rest, in the desired direction
         tau_ad = friction_curve(fkind, fp, v if v != 0.0 else rs[1], z)
-        tau = pp[0] * (rs[2] + lam * ed) + pp[1] * (rs[1] + lam * e) + tau_ad + tau_pd
-        k = kv + pp[0] * lam
-    elif ckind == 9:
-        tau_pd = cp[4] * e + cp[5] * ed + cp[6] * xi
+        tau = pp[L.PP_J] * (rs[2] + lam * ed) + pp[L.PP_B] * (rs[1] + lam * e) + tau_ad + tau_pd
+        k = kv + pp[L.PP_J] * lam
+    elif ckind == L.CK_PID:
+        tau_pd = cp[L.CP_KP] * e + cp[L.CP_KD] * ed + cp[L.CP_KI] * xi
         tau = tau_pd
-        k = cp[5]
+        k = cp[L.CP_KD]
     else:
-        tau_pd = cp[4] * e + cp[5] * ed
+        tau_pd = cp[L.CP_KP] * e + cp[L.CP_KD] * ed
         tau = tau_pd
-        k = cp[5]
-    tmax = pp[2]
+        k = cp[L.CP_KD]
+    tmax = pp[L.PP_TAU_MAX]
     if tau > tmax:
         tau = tmax
         k = 0.0
     elif tau < -tmax:
         tau = -tmax
         k = 0.0
-    out[0] = tau
-    out[1] = tau_pd
-    out[2] = tau_ad
-    out[3] = k
-    out[4] = r
-    out[5] = e
-    out[6] = ed
+    out[L.CL_TAU] = tau
+    out[L.CL_TAU_PD] = tau_pd
+    out[L.CL_TAU_AD] = tau_ad
+    out[L.CL_K] = k
+    out[L.CL_R] = r
+    out[L.CL_E] = e
+    out[L.CL_E_DOT] = ed
 
 
 @nb.njit(**_INLINE)
 def _adapt(w, gains, phi, r, lawp, dt):  # pragma: no cover
     """One explicit-Euler step of ``W' = F (phi r - sigma W - kappa |r| W)`` with the dead
-    zone (no adaptation while ``|r| < d0``) and the projection onto ``||W|| <= w_max``.
-    ``lawp = [sigma, kappa, w_max (<= 0: none), d0]``."""
-    if abs(r) < lawp[3]:
+    zone (no adaptation while ``|r| < d0``) and the projection onto ``||W|| <= w_max``
+    (``lawp``: ``LAW_*``; ``w_max <= 0``: none)."""
+    if abs(r) < lawp[L.LAW_DEAD_ZONE]:
         return
-    sig = lawp[0] + lawp[1] * abs(r)
+    sig = lawp[L.LAW_SIGMA] + lawp[L.LAW_KAPPA] * abs(r)
     for i in range(w.shape[0]):
         w[i] += dt * gains[i] * (phi[i] * r - sig * w[i])
-    wmax = lawp[2]
+    wmax = lawp[L.LAW_W_MAX]
     if wmax > 0.0:
         n2 = 0.0
         for i in range(w.shape[0]):
@@ -669,18 +655,18 @@ def _adapt(w, gains, phi, r, lawp, dt):  # pragma: no cover
 @nb.njit(**_INLINE)
 def _integrate(ckind, cp, pp, cl, v, xi, dt):  # pragma: no cover
     """One explicit-Euler step of the integrator ``xi' = e`` (PID) or ``xi' = kp e - q'``
-    (the cascade's PI velocity loop), with the anti-windup options of ``cp[7:9]``:
-    ``cp[7] > 0`` clamps ``|xi| <= cp[7]``; ``cp[8] != 0`` is conditional integration (the
-    integrator holds while the torque is at its limit and the error would drive it further).
-    ``cl`` is the controller output of this step (``cl[0]`` the saturated torque, ``cl[5]`` e)."""
-    if ckind == 9:
-        ein = cl[5]
+    (the cascade's PI velocity loop), with the anti-windup options: ``cp[L.CP_XI_MAX] > 0``
+    clamps ``|xi|``; ``cp[L.CP_CONDITIONAL] != 0`` is conditional integration (the integrator
+    holds while the torque is at its limit and the error would drive it further).  ``cl`` is
+    the controller output of this step (``CL_*``)."""
+    if ckind == L.CK_PID:
+        ein = cl[L.CL_E]
     else:
-        ein = cp[1] * cl[5] - v
-    if cp[8] != 0.0 and abs(cl[0]) >= pp[2] and ein * cl[0] > 0.0:
+        ein = cp[L.CP_LAM] * cl[L.CL_E] - v
+    if cp[L.CP_CONDITIONAL] != 0.0 and abs(cl[L.CL_TAU]) >= pp[L.PP_TAU_MAX] and ein * cl[L.CL_TAU] > 0.0:
         return
     xi[0] += dt * ein
-    lim = cp[7]
+    lim = cp[L.CP_XI_MAX]
     if lim > 0.0:
         if xi[0] > lim:
             xi[0] = lim
@@ -696,58 +682,106 @@ def _rhs(t, q, v, w, ckind, cp, pp, fkind, fp, rkind, rp, dkind, dp, gains, lawp
     signal_eval(dkind, dp, t, ds)
     control_law(ckind, cp, pp, fkind, fp, q, v, 0.0, 0.0, rs, xsel, xin,
                 center, omega, lo, hi, nh, form, jidx, jkind, jvs, work, w, phi, cout)
-    r = cout[4]
+    r = cout[L.CL_R]
     for i in range(w.shape[0]):
         dw[i] = 0.0
-    if w.shape[0] > 0 and not abs(r) < lawp[3]:
-        sig = lawp[0] + lawp[1] * abs(r)
+    if w.shape[0] > 0 and not abs(r) < lawp[L.LAW_DEAD_ZONE]:
+        sig = lawp[L.LAW_SIGMA] + lawp[L.LAW_KAPPA] * abs(r)
         for i in range(w.shape[0]):
             dw[i] = gains[i] * (phi[i] * r - sig * w[i])
     fr = friction_curve(fkind, fp, v, 0.0)
-    return (cout[0] + ds[0] - pp[1] * v - fr) / pp[0]
+    return (cout[L.CL_TAU] + ds[0] - pp[L.PP_B] * v - fr) / pp[L.PP_J]
 
 
 # --------------------------------------------------------------------------- the loop
+@nb.njit(**_INLINE)
+def trace_start(log_every, h, t_last, n_log):  # pragma: no cover
+    """First log row kept in the velocity trace of the hunting figures: three rows before
+    the first log instant ``t = j log_every h >= t_last`` (a slip onset counts after a stick
+    of >= 3 rows), at least 0."""
+    j = int(t_last / (log_every * h)) if t_last > 0.0 else 0
+    if j > n_log:
+        j = n_log
+    while j > 0 and ((j - 1) * log_every) * h >= t_last:
+        j -= 1
+    while j < n_log and (j * log_every) * h < t_last:
+        j += 1
+    return j - 3 if j > 3 else 0
+
+
+@nb.njit(**_JIT)
+def hunting_figures(acc, vtr, jb, log_every, h, t_last):  # pragma: no cover
+    """The hunting accumulators of a finished run (as :mod:`fsnn_toolbox.sim.hunting`):
+    slip onsets after a stick of >= 3 log instants with ``|q'| <= 0.01 max|q'|``, counted
+    from ``t_last`` on, and the times of the first and last (``ACC_SLIPS_LAST``,
+    ``ACC_SLIP_FIRST``, ``ACC_SLIP_LAST``).  ``vtr`` holds ``q'`` of the log rows from
+    ``jb`` (:func:`trace_start`) on; the run logged ``acc[L.ACC_N]`` rows."""
+    vth = 0.01 * acc[L.ACC_V_MAX]
+    rows = int(acc[L.ACC_N])
+    nsl = 0
+    t1 = math.nan
+    t2 = math.nan
+    run = 0
+    for j in range(jb, rows):
+        t = (j * log_every) * h
+        if abs(vtr[j - jb]) <= vth:
+            run += 1
+        else:
+            if run >= 3 and t >= t_last:
+                nsl += 1
+                if nsl == 1:
+                    t1 = t
+                t2 = t
+            run = 0
+    acc[L.ACC_SLIPS_LAST] = nsl
+    acc[L.ACC_SLIP_FIRST] = t1
+    acc[L.ACC_SLIP_LAST] = t2
+
+
 @nb.njit(_nrt=False, **_JIT)
 def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
-                center, omega, lo, hi, nh, form, jidx, jkind, jvs, work_size,
-                tb, tf, x0, w, log, wlog, acc, status, scratch, pm=None):  # pragma: no cover
+               center, omega, lo, hi, nh, form, jidx, jkind, jvs, work_size,
+               tb, tf, fx, x0, w, log, wlog, acc, vtr, status, scratch, pm=None):  # pragma: no cover
     """The loop of :func:`closed_loop` without the runtime (no allocation, no reference
     counting in the hot loop): ``scratch`` holds every work array (:func:`scratch_size`).
 
-    Parameters (all arrays, float64 unless said)
+    Parameters (all arrays, float64 unless said; their entries are named in
+    :mod:`fsnn_toolbox.sim.layout`)
     ----------
-    pp : [J, B, tau_max, v_blowup]
+    pp : ``PP_*`` (``J, B, tau_max, v_blowup``)
     fkind, fp : friction kind code and parameters (already scaled by the normal force)
     rkind, rp, dkind, dp : reference and disturbance signals (see :func:`signal_eval`)
-    ckind, cp : controller kind and ``[kv, lam, J_hat, B_hat, kp, kd]``
-    lawp, gains : ``[sigma, kappa, w_max, d0]`` and the per-weight adaptation gains
+    ckind, cp : controller kind (``CK_*``) and parameters (``CP_*``)
+    lawp, gains : ``LAW_*`` and the per-weight adaptation gains
     xsel : int64, FSNN input codes (0 q, 1 q', 2 q_d, 3 q_d', 4 q_d'', 5 e, 6 e', 7 r)
-    center .. jvs, work_size : the basis (``FourierBasis.kernel_args()`` and ``work_size``)
-    tb : int64 ``[n_steps, mode, steps_per_sample, log_every, n_sub, wlog_every, store_log,
-         start, stop]`` (``start, stop``: the chunk of steps to run, ``0, n_steps`` for all)
-    tf : ``[h, first_window_end, last_window_start]``
-    x0 : ``[q0, v0, z0]``
+    center .. jvs, work_size : the basis (:func:`fsnn_toolbox.model.kernels.basis_kernel_args`)
+    tb : int64 ``TB_*`` (``start, stop``: the chunk of steps to run, ``0, n_steps`` for all)
+    tf : ``TF_*`` (``h``, the end of the first and the start of the last metric window)
+    fx : ``FX_*`` (the realised torque error's window start and model mismatch)
+    x0 : ``X_*``
     w : adaptive weights (in/out)
     log : (n_log, N_SIGNALS) output, or (n_log, N_SIGNALS + 1) to log the integrator state
     ``xi`` as a last column; wlog : (n_wlog, len(w)) weight history
-    acc : (N_ACC,) metric accumulators (at log instants); status : ``[code, time]``
+    acc : (N_ACC,) accumulators at the log instants (``ACC_*``; the hunting ones are filled
+    by :func:`hunting_figures` afterwards); vtr : ``q'`` of the log rows from
+    :func:`trace_start` on (length 0: not kept); status : ``ST_*``
     pm : tuple, optional
         A fitted-model plant (``fkind = FK_MODEL``; see :func:`_model_step`): its friction
         and the work arrays it needs (allocated by the caller).  None for every other
         friction kind (the branch is compiled out).
     """
-    n_steps = tb[0]
-    mode = tb[1]
-    sps = tb[2]
-    log_every = tb[3]
-    nsub = tb[4]
-    wlog_every = tb[5]
-    store = tb[6]
-    h = tf[0]
-    J = pp[0]
-    B = pp[1]
-    vmax = pp[3]
+    n_steps = tb[L.TB_N_STEPS]
+    mode = tb[L.TB_MODE]
+    sps = tb[L.TB_STEPS_PER_SAMPLE]
+    log_every = tb[L.TB_LOG_EVERY]
+    nsub = tb[L.TB_N_SUB]
+    wlog_every = tb[L.TB_WLOG_EVERY]
+    store = tb[L.TB_STORE_LOG]
+    h = tf[L.TF_H]
+    J = pp[L.PP_J]
+    B = pp[L.PP_B]
+    vmax = pp[L.PP_V_BLOWUP]
+    lam = cp[L.CP_LAM]
     nw = w.shape[0]
     ws = max(work_size, 1)
     o = 0
@@ -759,10 +793,10 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
     o += max(xsel.shape[0], 1)
     rs = scratch[o:o + 3]
     ds = scratch[o + 3:o + 6]
-    cout = scratch[o + 6:o + 13]
+    cout = scratch[o + 6:o + 6 + L.N_CL]
     tmp = scratch[o + 13:o + 15]
     x = scratch[o + 15:o + 18]
-    cl = scratch[o + 18:o + 25]
+    cl = scratch[o + 18:o + 18 + L.N_CL]
     xi = scratch[o + 25:o + 26]
     o += 26
     w1 = scratch[o:o + nw]
@@ -770,23 +804,27 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
     k2 = scratch[o + 2 * nw:o + 3 * nw]
     k3 = scratch[o + 3 * nw:o + 4 * nw]
     k4 = scratch[o + 4 * nw:o + 5 * nw]
-    # a chunk [start, stop) of the run (tb[7], tb[8]); the state, weights, accumulators and
-    # scratch carry over between chunks, which start at multiples of the sample period
-    start = tb[7] if tb.shape[0] > 8 else 0
-    stop = tb[8] if tb.shape[0] > 8 else n_steps
+    # a chunk [start, stop) of the run; the state, weights, accumulators and scratch carry
+    # over between chunks, which start at multiples of the sample period
+    start = tb[L.TB_START] if tb.shape[0] > L.TB_STOP else 0
+    stop = tb[L.TB_STOP] if tb.shape[0] > L.TB_STOP else n_steps
     if start == 0:
-        x[0] = x0[0]
-        x[1] = x0[1]
-        x[2] = x0[2]
+        x[L.X_Q] = x0[L.X_Q]
+        x[L.X_V] = x0[L.X_V]
+        x[L.X_Z] = x0[L.X_Z]
         xi[0] = 0.0
-        status[0] = 0.0
-        status[1] = 0.0
+        status[L.ST_CODE] = 0.0
+        status[L.ST_TIME] = 0.0
         for i in range(acc.shape[0]):
             acc[i] = 0.0
+        acc[L.ACC_Q_MIN_LAST] = math.inf
+        acc[L.ACC_Q_MAX_LAST] = -math.inf
+    jb = trace_start(log_every, h, tf[L.TF_LAST_START], n_steps // log_every + 1) if vtr.shape[0] > 0 else 0
     a_held = 0.0
     k_held = 0.0
     # integral action: PID, or a cascade with a PI velocity loop
-    has_int = ckind == 9 or ((ckind == 7 or ckind == 8) and cp.shape[0] > 6 and cp[6] != 0.0)
+    has_int = ckind == L.CK_PID or ((ckind == L.CK_CASCADE or ckind == L.CK_CASCADE_FSNN)
+                                  and cp.shape[0] > L.CP_KI and cp[L.CP_KI] != 0.0)
     log_int = log.shape[1] > N_SIGNALS
     ilog = (start + log_every - 1) // log_every
     iw = (start + wlog_every - 1) // wlog_every if wlog_every > 0 else 0
@@ -796,82 +834,107 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
         t = step * h
         signal_eval(rkind, rp, t, rs)
         signal_eval(dkind, dp, t, ds)
-        q = x[0]
-        v = x[1]
-        is_sample = mode != 2 or step % sps == 0
+        q = x[L.X_Q]
+        v = x[L.X_V]
+        is_sample = mode != L.MODE_SAMPLED or step % sps == 0
         if is_sample:
-            control_law(ckind, cp, pp, fkind, fp, q, v, x[2], xi[0], rs, xsel, xin,
+            control_law(ckind, cp, pp, fkind, fp, q, v, x[L.X_Z], xi[0], rs, xsel, xin,
                         center, omega, lo, hi, nh, form, jidx, jkind, jvs, work, w, phi, cout)
-            for i in range(7):
+            for i in range(L.N_CL):
                 cl[i] = cout[i]
-            tau = cout[0]
+            tau = cout[L.CL_TAU]
             if not (abs(tau) <= _TAU_BLOWUP):
-                status[0] = 3.0
-                status[1] = t
+                status[L.ST_CODE] = 3.0
+                status[L.ST_TIME] = t
                 return ilog
         else:
             # held torque; log the errors at this instant
             e = rs[0] - q
             ed = rs[1] - v
-            cl[4] = ed + cp[1] * e
-            cl[5] = e
-            cl[6] = ed
+            cl[L.CL_R] = ed + lam * e
+            cl[L.CL_E] = e
+            cl[L.CL_E_DOT] = ed
         if step % log_every == 0:
-            e = cl[5]
+            e = cl[L.CL_E]
             dist = ds[0]
             if pm is not None:
-                fr = _model_friction(pm, q, v, cl[0] + dist - B * v)
+                fr = _model_friction(pm, q, v, cl[L.CL_TAU] + dist - B * v)
             else:
-                fr = _friction_actual(fkind, fp, v, x[2], cl[0] + dist - B * v)
+                fr = _friction_actual(fkind, fp, v, x[L.X_Z], cl[L.CL_TAU] + dist - B * v)
             if store != 0 and ilog < log.shape[0]:
                 wn = 0.0
                 for i in range(nw):
                     wn += w[i] * w[i]
                 row = log[ilog]
-                row[0] = t
-                row[1] = q
-                row[2] = v
-                row[3] = rs[0]
-                row[4] = rs[1]
-                row[5] = e
-                row[6] = cl[6]
-                row[7] = cl[4]
-                row[8] = cl[0]
-                row[9] = cl[1]
-                row[10] = cl[2]
-                row[11] = fr
-                row[12] = dist
-                row[13] = math.sqrt(wn)
-                row[14] = x[2]
+                row[L.LOG_T] = t
+                row[L.LOG_Q] = q
+                row[L.LOG_Q_DOT] = v
+                row[L.LOG_Q_D] = rs[0]
+                row[L.LOG_Q_D_DOT] = rs[1]
+                row[L.LOG_E] = e
+                row[L.LOG_E_DOT] = cl[L.CL_E_DOT]
+                row[L.LOG_R] = cl[L.CL_R]
+                row[L.LOG_TAU] = cl[L.CL_TAU]
+                row[L.LOG_TAU_PD] = cl[L.CL_TAU_PD]
+                row[L.LOG_TAU_FSNN] = cl[L.CL_TAU_AD]
+                row[L.LOG_FRICTION] = fr
+                row[L.LOG_DISTURBANCE] = dist
+                row[L.LOG_W_NORM] = math.sqrt(wn)
+                row[L.LOG_Z] = x[L.X_Z]
                 if log_int:
-                    row[15] = xi[0]
+                    row[L.LOG_INTEGRAL] = xi[0]
+            if ilog >= jb and ilog - jb < vtr.shape[0]:
+                vtr[ilog - jb] = v
             ilog += 1
-            acc[0] += e * e
-            acc[1] += 1.0
-            if t <= tf[1]:
-                acc[2] += e * e
-                acc[3] += 1.0
-            if t >= tf[2]:
-                acc[4] += e * e
-                acc[5] += 1.0
-                dfr = cl[2] - fr
-                acc[6] += dfr * dfr
-            if abs(e) > acc[7]:
-                acc[7] = abs(e)
+            acc[L.ACC_SSE] += e * e
+            acc[L.ACC_N] += 1.0
+            if t <= tf[L.TF_FIRST_END]:
+                acc[L.ACC_SSE_FIRST] += e * e
+                acc[L.ACC_N_FIRST] += 1.0
+            if t >= tf[L.TF_LAST_START]:
+                acc[L.ACC_SSE_LAST] += e * e
+                acc[L.ACC_N_LAST] += 1.0
+                dfr = cl[L.CL_TAU_AD] - fr
+                acc[L.ACC_SSE_FRICTION_LAST] += dfr * dfr
+                if abs(e) > acc[L.ACC_MAX_E_LAST]:
+                    acc[L.ACC_MAX_E_LAST] = abs(e)
+                if abs(cl[L.CL_R]) > acc[L.ACC_SUP_R_LAST]:
+                    acc[L.ACC_SUP_R_LAST] = abs(cl[L.CL_R])
+                if q < acc[L.ACC_Q_MIN_LAST]:
+                    acc[L.ACC_Q_MIN_LAST] = q
+                if q > acc[L.ACC_Q_MAX_LAST]:
+                    acc[L.ACC_Q_MAX_LAST] = q
+            if abs(e) > acc[L.ACC_MAX_E]:
+                acc[L.ACC_MAX_E] = abs(e)
+            tau = cl[L.CL_TAU]
+            acc[L.ACC_SS_TAU] += tau * tau
+            if abs(tau) > acc[L.ACC_MAX_TAU]:
+                acc[L.ACC_MAX_TAU] = abs(tau)
+            if v == 0.0:
+                acc[L.ACC_N_STUCK] += 1.0
+            if abs(v) > acc[L.ACC_V_MAX]:
+                acc[L.ACC_V_MAX] = abs(v)
+            if t >= fx[L.FX_T_EPS]:
+                # the torque error the r-loop sees: friction - FSNN - disturbance, and the
+                # partial inverse dynamics' mismatch (J - J_hat)(q_d'' + lam e') + (B - B_hat)(q_d' + lam e)
+                d = abs(fr - cl[L.CL_TAU_AD] - dist
+                        + fx[L.FX_DJ] * (rs[2] + lam * cl[L.CL_E_DOT]) + fx[L.FX_DB] * (rs[1] + lam * e))
+                if d > acc[L.ACC_EPS_REALISED]:
+                    acc[L.ACC_EPS_REALISED] = d
         if wlog_every > 0 and step % wlog_every == 0 and iw < wlog.shape[0]:
             for i in range(nw):
                 wlog[iw, i] = w[i]
             iw += 1
         if step == n_steps:
             break
-        if mode == 1:
+        if mode == L.MODE_RK4:
             # classical RK4 of (q, v, W), smooth friction only, in nsub sub-steps of h / nsub
             # (the simulator picks nsub from the loop's fastest eigenvalue)
             hs = h / nsub
             for isub in range(nsub):
                 ts = t + isub * hs
-                q = x[0]
-                v = x[1]
+                q = x[L.X_Q]
+                v = x[L.X_V]
                 for i in range(nw):
                     w1[i] = w[i]
                 a1 = _rhs(ts, q, v, w1, ckind, cp, pp, fkind, fp, rkind, rp, dkind, dp, gains, lawp,
@@ -898,41 +961,41 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
                 a4 = _rhs(ts + hs, qc, vc, w1, ckind, cp, pp, fkind, fp, rkind, rp, dkind, dp,
                           gains, lawp, xsel, xin, center, omega, lo, hi, nh, form, jidx, jkind, jvs,
                           work, phi, rs, ds, cout, k4)
-                x[0] = q + hs / 6.0 * (v + 2.0 * va + 2.0 * vb + vc)
-                x[1] = v + hs / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+                x[L.X_Q] = q + hs / 6.0 * (v + 2.0 * va + 2.0 * vb + vc)
+                x[L.X_V] = v + hs / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
                 for i in range(nw):
                     w[i] += hs / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
-                if lawp[2] > 0.0:
+                if lawp[L.LAW_W_MAX] > 0.0:
                     _adapt(w, gains, phi, 0.0, lawp, 0.0)
         else:
             if is_sample:
-                if mode == 0:
-                    k_held = cl[3]
-                    a_held = cl[0] + k_held * v
+                if mode == L.MODE_CONTINUOUS:
+                    k_held = cl[L.CL_K]
+                    a_held = cl[L.CL_TAU] + k_held * v
                 else:
                     k_held = 0.0
-                    a_held = cl[0]
-                if nw > 0 and (ckind == 3 or ckind == 4 or ckind == 8):
-                    _adapt(w, gains, phi, cl[4], lawp, h if mode == 0 else h * sps)
+                    a_held = cl[L.CL_TAU]
+                if nw > 0 and (ckind == L.CK_PD_FSNN or ckind == L.CK_REGRESSOR or ckind == L.CK_CASCADE_FSNN):
+                    _adapt(w, gains, phi, cl[L.CL_R], lawp, h if mode == L.MODE_CONTINUOUS else h * sps)
                 if has_int:
-                    _integrate(ckind, cp, pp, cl, v, xi, h if mode == 0 else h * sps)
+                    _integrate(ckind, cp, pp, cl, v, xi, h if mode == L.MODE_CONTINUOUS else h * sps)
             # the disturbance is exogenous: its midpoint value over the step
             signal_eval(dkind, dp, t + 0.5 * h, ds)
             if pm is not None:
                 _model_step(pm, J, B + k_held, a_held + ds[0], h, nsub, x, tmp)
             else:
                 plant_step(fkind, fp, J, B + k_held, a_held + ds[0], h, nsub, x, tmp)
-        if not (math.isfinite(x[0]) and math.isfinite(x[1])):
-            status[0] = 1.0
-            status[1] = t + h
+        if not (math.isfinite(x[L.X_Q]) and math.isfinite(x[L.X_V])):
+            status[L.ST_CODE] = 1.0
+            status[L.ST_TIME] = t + h
             return ilog
-        if not abs(x[1]) <= vmax:
-            status[0] = 2.0
-            status[1] = t + h
+        if not abs(x[L.X_V]) <= vmax:
+            status[L.ST_CODE] = 2.0
+            status[L.ST_TIME] = t + h
             return ilog
         if nw > 0 and not math.isfinite(w[0]):
-            status[0] = 4.0
-            status[1] = t + h
+            status[L.ST_CODE] = 4.0
+            status[L.ST_TIME] = t + h
             return ilog
     return ilog
 
@@ -946,7 +1009,7 @@ def scratch_size(work_size, nw, n_inputs):  # pragma: no cover
 @nb.njit(**_JIT)
 def closed_loop(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
                 center, omega, lo, hi, nh, form, jidx, jkind, jvs, work_size,
-                tb, tf, x0, w, log, wlog, acc, status, pm=None):  # pragma: no cover
+                tb, tf, fx, x0, w, log, wlog, acc, vtr, status, pm=None):  # pragma: no cover
     """Run one closed loop; see the module docstring for the scheme.  Returns the number of
     logged rows.  The arguments are those of :func:`_loop_core` (documented there), less
     ``scratch``, which is allocated here.
@@ -954,27 +1017,39 @@ def closed_loop(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
     scratch = np.zeros(scratch_size(work_size, w.shape[0], xsel.shape[0]))
     return _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
                       center, omega, lo, hi, nh, form, jidx, jkind, jvs, work_size,
-                      tb, tf, x0, w, log, wlog, acc, status, scratch, pm)
-
+                      tb, tf, fx, x0, w, log, wlog, acc, vtr, status, scratch, pm)
 
 
 @nb.njit(parallel=True, **_JIT)
 def closed_loop_batch(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
                       center, omega, lo, hi, nh, form, jidx, jkind, jvs, work_size,
-                      tb, tf, x0, w, acc, status):  # pragma: no cover
+                      tb, tf, fx, x0, w, acc, status):  # pragma: no cover
     """Many closed loops in parallel: every per-run argument has a leading run axis
-    (``pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, x0, w, acc, status``);
-    the basis and time base are shared.  Logs are not stored (metrics only)."""
+    (``pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, fx, x0, w, acc,
+    status``); the basis and the time base are shared.  Logs are not stored: each run's
+    figures are its accumulators (``acc[i]``, :data:`fsnn_toolbox.sim.layout.ACC_NAMES`,
+    the hunting ones included).  A run's figures depend on its own arguments only (not on
+    the thread count or on the other runs of the batch)."""
     n = pp.shape[0]
     log = np.empty((1, N_SIGNALS))
     wlog = np.empty((1, w.shape[1]))
     tbb = tb.copy()
-    tbb[5] = 0
-    tbb[6] = 0
-    if tbb.shape[0] > 8:
-        tbb[7] = 0
-        tbb[8] = tbb[0]
+    tbb[L.TB_WLOG_EVERY] = 0
+    tbb[L.TB_STORE_LOG] = 0
+    if tbb.shape[0] > L.TB_STOP:
+        tbb[L.TB_START] = 0
+        tbb[L.TB_STOP] = tbb[L.TB_N_STEPS]
+    log_every = tbb[L.TB_LOG_EVERY]
+    n_log = tbb[L.TB_N_STEPS] // log_every + 1
+    jb = trace_start(log_every, tf[L.TF_H], tf[L.TF_LAST_START], n_log)
     for i in nb.prange(n):
+        vtr = np.empty(n_log - jb)
         closed_loop(pp[i], fkind[i], fp[i], rkind[i], rp[i], dkind[i], dp[i], ckind[i], cp[i],
                     lawp[i], gains[i], xsel, center, omega, lo, hi, nh, form, jidx, jkind, jvs,
-                    work_size, tbb, tf, x0[i], w[i], log, wlog, acc[i], status[i])
+                    work_size, tbb, tf, fx[i], x0[i], w[i], log, wlog, acc[i], vtr, status[i])
+        hunting_figures(acc[i], vtr, jb, log_every, tf[L.TF_H], tf[L.TF_LAST_START])
+
+
+# numba's cache does not see changes in other files: the basis (model stage) and the layout's
+# constants are compiled in (see fsnn_toolbox._jitcache)
+guard_cache(__name__, [_model_kernels, L])

@@ -28,7 +28,7 @@ Arrays (one run; a batch stacks them with a leading run axis)
             of the realised torque error; ``dJ = J - J_hat``, ``dB = B - B_hat``: the
             partial inverse dynamics' model mismatch, NaN when it has none).
 ``x0``      initial state: :data:`X_NAMES` (``q`` rad, ``q_dot`` rad/s, ``z`` LuGre).
-``status``  :data:`STATUS_NAMES` (code, see ``_kernels.STATUS_TEXT``; stop time s).
+``status``  :data:`STATUS_NAMES` (code, :data:`STATUS_TEXT`; stop time s).
 ``log``     one row per log instant, columns :data:`SIGNAL_NAMES` (``LOG_*``), plus
             :data:`LOG_INTEGRAL` with integral action.
 ``acc``     accumulators at the log instants: :data:`ACC_NAMES` (``ACC_*``).
@@ -52,7 +52,7 @@ __all__ = [
     "TF_H", "TF_FIRST_END", "TF_LAST_START", "TF_NAMES",
     "FX_T_EPS", "FX_DJ", "FX_DB", "FX_NAMES",
     "X_Q", "X_V", "X_Z", "X_NAMES",
-    "ST_CODE", "ST_TIME", "STATUS_NAMES",
+    "ST_CODE", "ST_TIME", "STATUS_NAMES", "STATUS_TEXT",
     "SIGNAL_NAMES", "N_SIGNALS", "LOG_T", "LOG_Q", "LOG_Q_DOT", "LOG_Q_D", "LOG_Q_D_DOT", "LOG_E",
     "LOG_E_DOT", "LOG_R", "LOG_TAU", "LOG_TAU_PD", "LOG_TAU_FSNN", "LOG_FRICTION",
     "LOG_DISTURBANCE", "LOG_W_NORM", "LOG_Z", "LOG_INTEGRAL",
@@ -143,6 +143,14 @@ X_NAMES = ("q", "q_dot", "z")
 ST_CODE = 0
 ST_TIME = 1
 STATUS_NAMES = ("code", "time")
+#: status code -> what stopped the run
+STATUS_TEXT = {
+    0: "ok",
+    1: "the plant state (q, q_dot) became non-finite",
+    2: "the velocity exceeded the blow-up limit",
+    3: "the control torque became non-finite or exceeded the blow-up limit",
+    4: "the adaptive weights became non-finite",
+}
 
 # ------------------------------------------------------------------ log columns
 #: logged columns, in order

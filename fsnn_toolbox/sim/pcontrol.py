@@ -26,9 +26,11 @@ from typing import Any
 import numpy as np
 
 from ..errors import MissingExtraError, ParameterError
+from ..model.kernels import basis_kernel_args
 from . import _kernels as K
+from . import layout as L
 from .scenario import Scenario
-from .simulator import _basis_args, pack_scenario
+from .simulator import pack_scenario
 
 __all__ = ["plant_nlsys", "controller_nlsys", "closed_loop_nlsys"]
 
@@ -67,7 +69,7 @@ def plant_nlsys(scenario: Scenario, name: str = "plant", dt: float | None = None
 
         raise ConfigError(f"{scenario.name}: plant_nlsys does not take a model plant (plant.model); "
                           "simulate it with fsnn simulate")
-    J, B, tmax = float(pk.pp[0]), float(pk.pp[1]), float(pk.pp[2])
+    J, B, tmax = float(pk.pp[L.PP_J]), float(pk.pp[L.PP_B]), float(pk.pp[L.PP_TAU_MAX])
     fkind, fp = pk.fkind, pk.fp
     lugre = fkind == 5
 
@@ -87,7 +89,7 @@ def plant_nlsys(scenario: Scenario, name: str = "plant", dt: float | None = None
 
     states = ["q", "q_dot", "z"] if lugre else ["q", "q_dot"]
     if dt is not None:
-        nsub = int(pk.tb[4])
+        nsub = int(pk.tb[L.TB_N_SUB])
         tmp = np.empty(2)
 
         def upd_d(t: float, x: np.ndarray, u: np.ndarray, params: dict[str, Any]) -> np.ndarray:
@@ -103,7 +105,7 @@ def plant_nlsys(scenario: Scenario, name: str = "plant", dt: float | None = None
 
 def law_rate(w: np.ndarray, gains: np.ndarray, phi: np.ndarray, r: float, lawp: np.ndarray) -> np.ndarray:
     """``W' = F (phi r - sigma W - kappa |r| W)``, zero while ``|r| < d0``, without the outward
-    radial part on the sphere ``||W|| = w_max`` (``lawp = [sigma, kappa, w_max, d0]``).
+    radial part on the sphere ``||W|| = w_max`` (``lawp``: :data:`~fsnn_toolbox.sim.layout.LAW_NAMES`).
 
     Parameters
     ----------
@@ -112,17 +114,17 @@ def law_rate(w: np.ndarray, gains: np.ndarray, phi: np.ndarray, r: float, lawp: 
     r : float
         Filtered error, rad/s.
     lawp : ndarray
-        ``[sigma, kappa, w_max (<= 0: none), d0]``.
+        ``[sigma, kappa, w_max (<= 0: none), d0]`` (``LAW_*``).
 
     Returns
     -------
     ndarray
         ``W'``.
     """
-    if abs(r) < lawp[3]:
+    if abs(r) < lawp[L.LAW_DEAD_ZONE]:
         return np.zeros(w.shape[0])
-    dw = gains * (phi * r - (lawp[0] + lawp[1] * abs(r)) * w)
-    wmax = lawp[2]
+    dw = gains * (phi * r - (lawp[L.LAW_SIGMA] + lawp[L.LAW_KAPPA] * abs(r)) * w)
+    wmax = lawp[L.LAW_W_MAX]
     if wmax > 0:
         n2 = float(w @ w)
         if n2 >= wmax * wmax:
@@ -160,10 +162,10 @@ def controller_nlsys(scenario: Scenario, name: str = "controller", dt: float | N
     if scenario.controller.has_integral:
         raise ParameterError("controller_nlsys: integral action (pid, PI cascade) is not available "
                              "as a python-control block; simulate it with fsnn_toolbox.sim.simulate")
-    if pk.ckind == 5 and pk.fkind == 5:
+    if pk.ckind == L.CK_EXACT and pk.fkind == 5:
         raise ParameterError("controller_nlsys: exact compensation of LuGre needs the plant's "
                              "bristle state; not available as a separate block")
-    bargs = _basis_args(pk.basis)
+    bargs = basis_kernel_args(pk.basis)
     work_size = int(bargs[-1])
     bargs = bargs[:-1]
     nw = pk.w0.size
@@ -171,7 +173,7 @@ def controller_nlsys(scenario: Scenario, name: str = "controller", dt: float | N
     phi = np.empty(max(nw, 1))
     xin = np.empty(max(pk.xsel.size, 1))
     rs = np.empty(3)
-    cout = np.empty(7)
+    cout = np.empty(L.N_CL)
     lawp = pk.lawp
     gains = pk.gains
 
@@ -186,13 +188,13 @@ def controller_nlsys(scenario: Scenario, name: str = "controller", dt: float | N
         if not nw:
             return np.zeros(0)
         w = evaluate(t, x, u)
-        return law_rate(w, gains, phi[:nw], cout[4], lawp)
+        return law_rate(w, gains, phi[:nw], cout[L.CL_R], lawp)
 
     def out(t: float, x: np.ndarray, u: np.ndarray, params: dict[str, Any]) -> np.ndarray:
         evaluate(t, x, u)
-        return np.array([cout[0]])
+        return np.array([cout[L.CL_TAU]])
 
-    if pk.ckind == 4:
+    if pk.ckind == L.CK_REGRESSOR:
         states: list[str] = ["theta[J]", "theta[B]", "theta[Fc]"]
     else:
         states = [f"W[{i}]" for i in range(nw)]
@@ -201,7 +203,7 @@ def controller_nlsys(scenario: Scenario, name: str = "controller", dt: float | N
             if not nw:
                 return np.zeros(0)
             w = evaluate(t, x, u).copy()
-            K._adapt(w, gains, phi, cout[4], lawp, float(dt))
+            K._adapt(w, gains, phi, cout[L.CL_R], lawp, float(dt))
             return w
 
         return ct.nlsys(upd_d, out, inputs=["q", "q_dot"], outputs=["tau"], states=states or 0,

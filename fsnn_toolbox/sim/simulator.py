@@ -2,8 +2,10 @@
 and their result objects.
 
 The physics lives in :mod:`fsnn_toolbox.sim._kernels` (one numba kernel, plain-Python
-twin as ``.py_func``); this module only packs parameters, allocates the logs and turns
-the kernel's output into :class:`SimulationResult` / :class:`BatchResult`.
+twin as ``.py_func``); this module only packs parameters (:func:`pack_scenario`; the
+arrays' entries are named in :mod:`fsnn_toolbox.sim.layout`), allocates the logs and turns
+the kernel's output into :class:`SimulationResult` / :class:`BatchResult`.  Batches run
+through the sim stage's one batch runner, :mod:`fsnn_toolbox.sim.batch`.
 """
 
 from __future__ import annotations
@@ -19,7 +21,9 @@ import numpy as np
 from .._repr import short_repr
 from ..errors import ConfigError, ParameterError, SimulationError
 from ..model.basis import FourierBasis
+from ..model.kernels import basis_kernel_args
 from . import _kernels as K
+from . import layout as L
 from .convergence import Convergence, ConvergenceCriterion, criterion_for, weights_convergence
 from .friction import KIND_CODES
 from .laws import LearningGain
@@ -87,6 +91,8 @@ class _Packed:
     scheme: str
     convergence: ConvergenceCriterion
     pm: tuple[Any, ...] | None = None
+    #: per-run figure parameters (``FX_*``: the realised torque error's window and mismatch)
+    fx: np.ndarray = field(default_factory=lambda: np.array([math.inf, math.nan, math.nan]))
 
 
 def _model_slope(sc: Scenario) -> float:
@@ -296,10 +302,10 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
                           f"action; use time.mode = 'continuous' or 'sampled'")
     ckind, cp, xsel = ctrl.kernel_params(pl.inertia, pl.damping)
     law = sc.law
-    lawp = np.array([law.sigma, law.kappa, law.w_max, law.dead_zone])
+    lawp = np.array([law.sigma, law.kappa, law.w_max, law.dead_zone])  # LAW_NAMES
     basis = ctrl.build_basis(sc.reference.bounds())
     learning: LearningGain | None = None
-    if ckind in (3, 8):
+    if ckind in (L.CK_PD_FSNN, L.CK_CASCADE_FSNN):
         assert basis is not None
         nw = basis.n_neurons
         w0 = np.zeros(nw) if ctrl.initial_weights is None else np.array(ctrl.initial_weights, dtype=float)
@@ -310,9 +316,9 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
                                     "initial weights")
         else:
             t_learn = law.learning_period or (tb.sample_period if tb.mode == "sampled" else None)
-            learning = law.resolve(basis.sup_phi_norm_sq, float(t_learn or tb.log_interval), float(cp[0] + cp[3]))
+            learning = law.resolve(basis.sup_phi_norm_sq, float(t_learn or tb.log_interval), float(cp[L.CP_KV] + cp[L.CP_B_HAT]))
             gains = np.full(nw, learning.adaptation_gain)
-    elif ckind == 4:
+    elif ckind == L.CK_REGRESSOR:
         gains = np.array(law.regressor_gains, dtype=float)
         w0 = np.array(ctrl.theta0, dtype=float)
         learning = LearningGain(float("nan"), float("nan"), float("nan"), float("nan"), float("nan"),
@@ -322,19 +328,21 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     else:
         gains = np.zeros(0)
         w0 = np.zeros(0)
-    k_gain = float(cp[0] + (cp[2] * cp[1] if ckind in (2, 3, 5) else 0.0))
-    if ckind == 5:
-        k_gain = float(cp[0] + pl.inertia * cp[1])
-    if ckind == 4:
-        k_gain = float(cp[0] + max(ctrl.theta0[0], pl.inertia) * cp[1])
-    if ckind in (6, 9):
-        k_gain = float(cp[5])
-    if ckind in (7, 8):
-        k_gain = float(cp[0])
+    # the controller's velocity-feedback gain (the k of the exact step)
+    kv, lam = cp[L.CP_KV], cp[L.CP_LAM]
+    k_gain = float(kv + (cp[L.CP_J_HAT] * lam if ckind in (L.CK_INVERSE_DYNAMICS, L.CK_PD_FSNN, L.CK_EXACT) else 0.0))
+    if ckind == L.CK_EXACT:
+        k_gain = float(kv + pl.inertia * lam)
+    if ckind == L.CK_REGRESSOR:
+        k_gain = float(kv + max(ctrl.theta0[0], pl.inertia) * lam)
+    if ckind in (L.CK_SPRING, L.CK_PID):
+        k_gain = float(cp[L.CP_KD])
+    if ckind in (L.CK_CASCADE, L.CK_CASCADE_FSNN):
+        k_gain = float(kv)
     rk4_text = ""
     rk4_lam = 0.0
     if tb.mode == "rk4":
-        stiffness = learning.adaptation_gain * basis.sup_phi_norm_sq if (ckind in (3, 8) and basis and learning) else 0.0
+        stiffness = learning.adaptation_gain * basis.sup_phi_norm_sq if (ckind in (L.CK_PD_FSNN, L.CK_CASCADE_FSNN) and basis and learning) else 0.0
         nsub, rk4_lam, rk4_text = _rk4_substeps(sc, k_gain, stiffness)
     else:
         nsub = tb.substeps or _auto_substeps(sc, k_gain)
@@ -342,7 +350,7 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     n_steps = tb.n_steps
     first_end = sc.metrics["first_window"] + 1e-9 * tb.duration
     last_start = tb.duration - sc.metrics["last_window"] - 1e-9 * tb.duration
-    mode = {"continuous": 0, "rk4": 1, "sampled": 2}[tb.mode]
+    mode = L.MODE_NAMES.index(tb.mode)
     if initial_weights is not None:
         wi = np.asarray(initial_weights, dtype=float).ravel()
         if wi.shape != w0.shape or not np.all(np.isfinite(wi)):
@@ -352,9 +360,9 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     conv = criterion_for(sc)
     wlog_every = (tb.log_every * (1 if log_weights else _weights_grid(sc, conv.period, w0.size)[0])
                   if w0.size else 0)
-    tbv = np.array([n_steps, mode, tb.steps_per_sample, tb.log_every, nsub, wlog_every, 1, 0, n_steps],
+    tbv = np.array([n_steps, mode, tb.steps_per_sample, tb.log_every, nsub, wlog_every, 1, 0, n_steps],  # TB_NAMES
                    dtype=np.int64)
-    tfv = np.array([tb.step, first_end, last_start])
+    tfv = np.array([tb.step, first_end, last_start])  # TF_NAMES
     x0 = np.array([sc.initial["q"], sc.initial["q_dot"], sc.initial["z"]])
     scheme = {
         0: f"continuous-time controller, exact plant step h = {tb.step:g} s ({nsub} sub-step(s)), "
@@ -367,15 +375,24 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     }[mode]
     if pl.model is not None:
         scheme += f"; model plant {pl.model.name} (FSNN friction, exact stick-slip)"
+    # the realised torque error is taken after the loop's slowest transient (20 J / (K_v + B))
+    # before the last window; the mismatch of the partial inverse dynamics
+    t_eps = float(tfv[L.TF_LAST_START]) - 20.0 * pl.inertia / max(ctrl.kv + pl.damping, 1e-300)
+    fx = np.array([t_eps, *_mismatch(int(ckind), pp, cp)])
     return _Packed(pp, int(fkind), fp, int(rkind), rp, int(dkind), dp, int(ckind), cp, lawp, gains,
-                   xsel, basis, tbv, tfv, x0, w0, learning, scheme, conv, pl.model_args())
+                   xsel, basis, tbv, tfv, x0, w0, learning, scheme, conv, pl.model_args(), fx)
 
 
-def _basis_args(basis: FourierBasis | None) -> tuple[Any, ...]:
-    if basis is None:
-        dummy = FourierBasis((1,), ((-1.0, 1.0),), (1.0,))
-        return (*dummy.kernel_args(), dummy.work_size)
-    return (*basis.kernel_args(), basis.work_size)
+def _mismatch(ckind: int, pp: np.ndarray, cp: np.ndarray) -> tuple[float, float]:
+    """``(J - J_hat, B - B_hat)``: the inverse-dynamics part of the r-loop's torque error
+    (``J_hat = B_hat = 0`` for PD alone; none for exact compensation; NaN otherwise)."""
+    if ckind in (L.CK_INVERSE_DYNAMICS, L.CK_PD_FSNN):
+        return float(pp[L.PP_J] - cp[L.CP_J_HAT]), float(pp[L.PP_B] - cp[L.CP_B_HAT])
+    if ckind == L.CK_PD:
+        return float(pp[L.PP_J]), float(pp[L.PP_B])
+    if ckind == L.CK_EXACT:
+        return 0.0, 0.0
+    return math.nan, math.nan
 
 
 #: most weight values (samples x weights) the convergence test's weight log holds when the
@@ -543,14 +560,17 @@ def _summary(acc: np.ndarray, wfinal: np.ndarray) -> dict[str, Any]:
         return math.sqrt(s / n) if n > 0 else float("nan")
 
     return {
-        "rms_e": rms(acc[0], acc[1]),
-        "rms_e_first": rms(acc[2], acc[3]),
-        "rms_e_last": rms(acc[4], acc[5]),
-        "fsnn_friction_rmse_last": rms(acc[6], acc[5]),
-        "max_abs_e": float(acc[7]),
+        "rms_e": rms(acc[L.ACC_SSE], acc[L.ACC_N]),
+        "rms_e_first": rms(acc[L.ACC_SSE_FIRST], acc[L.ACC_N_FIRST]),
+        "rms_e_last": rms(acc[L.ACC_SSE_LAST], acc[L.ACC_N_LAST]),
+        "fsnn_friction_rmse_last": rms(acc[L.ACC_SSE_FRICTION_LAST], acc[L.ACC_N_LAST]),
+        "max_abs_e": float(acc[L.ACC_MAX_E]),
         "w_norm_final": float(np.linalg.norm(wfinal)) if wfinal.size else 0.0,
     }
 
+
+#: the velocity trace of the batch's hunting figures, not kept by a single run (its log has it)
+_NO_TRACE = np.zeros(0)
 
 #: steps of one run, and logged values of one call, above which ``allow_long=True`` is needed
 #: (override with the environment variables FSNN_MAX_STEPS and FSNN_MAX_LOG_VALUES)
@@ -675,18 +695,19 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
     n_log = tb.n_steps // tb.log_every + 1
     columns = K.SIGNAL_NAMES + ((INTEGRAL_COLUMN,) if scenario.controller.has_integral else ())
     log = np.zeros((n_log, len(columns)))
-    n_steps_total = int(pk.tb[0])
+    n_steps_total = int(pk.tb[L.TB_N_STEPS])
     nw = pk.w0.size
-    n_wlog = n_steps_total // int(pk.tb[5]) + 1 if pk.tb[5] > 0 else 1
+    wlog_every = int(pk.tb[L.TB_WLOG_EVERY])
+    n_wlog = n_steps_total // wlog_every + 1 if wlog_every > 0 else 1
     wlog = np.zeros((n_wlog, max(nw, 1)))
-    acc = np.zeros(K.N_ACC)
+    acc = np.zeros(L.N_ACC)
     status = np.zeros(2)
     w = pk.w0.copy()
-    bargs = _basis_args(pk.basis)
+    bargs = basis_kernel_args(pk.basis)
     scratch = np.zeros(K.scratch_size(int(bargs[-1]), nw, pk.xsel.shape[0]))
     fn = getattr(K._loop_core, "py_func", K._loop_core) if oracle else K._loop_core
-    n_steps = int(pk.tb[0])
-    unit = int(pk.tb[2]) * int(pk.tb[3])
+    n_steps = n_steps_total
+    unit = int(pk.tb[L.TB_STEPS_PER_SAMPLE]) * int(pk.tb[L.TB_LOG_EVERY])
     if progress is None and chunk_steps is None:
         chunk = n_steps
     else:
@@ -697,24 +718,24 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
     start = 0
     while True:
         stop = min(start + chunk, n_steps)
-        tbk[7] = start
-        tbk[8] = stop
+        tbk[L.TB_START] = start
+        tbk[L.TB_STOP] = stop
         nrows = fn(pk.pp, pk.fkind, pk.fp, pk.rkind, pk.rp, pk.dkind, pk.dp, pk.ckind, pk.cp,
-                   pk.lawp, pk.gains, pk.xsel, *bargs, tbk, pk.tf, pk.x0, w, log,
-                   wlog if nw else np.zeros((1, 0)), acc, status, scratch, pk.pm)
+                   pk.lawp, pk.gains, pk.xsel, *bargs, tbk, pk.tf, pk.fx, pk.x0, w, log,
+                   wlog if nw else np.zeros((1, 0)), acc, _NO_TRACE, status, scratch, pk.pm)
         if progress is not None:
             progress(stop / n_steps if n_steps else 1.0)
-        if stop >= n_steps or status[0] != 0:
+        if stop >= n_steps or status[L.ST_CODE] != 0:
             break
         start = stop
     elapsed = _time.perf_counter() - t0
-    code = int(status[0])
-    stopped = float(status[1]) if code else None
+    code = int(status[L.ST_CODE])
+    stopped = float(status[L.ST_TIME]) if code else None
     summ = _summary(acc, w)
     conv = _convergence(scenario, pk, log[:nrows], wlog, nrows, code == 0, log_weights)
     summ["weights_converged"] = None if conv is None else conv.converged
     summ["weights_settle_time_s"] = None if conv is None else conv.settle_time_s
-    wh = wlog[: min(nrows, n_wlog)] if (log_weights and pk.tb[5] > 0) else None
+    wh = wlog[: min(nrows, n_wlog)] if (log_weights and wlog_every > 0) else None
     res = SimulationResult(
         name=scenario.name, signals=log[:nrows], columns=columns, weights=w,
         weights_history=wh, learning=pk.learning, basis=pk.basis, scheme=pk.scheme,
@@ -750,18 +771,18 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
 def _convergence(sc: Scenario, pk: _Packed, log: np.ndarray, wlog: np.ndarray, nrows: int,
                  ok: bool, log_weights: bool) -> Convergence | None:
     """The convergence measurement of a finished run (None without adaptive weights)."""
-    if pk.w0.size == 0 or pk.tb[5] <= 0:
+    if pk.w0.size == 0 or pk.tb[L.TB_WLOG_EVERY] <= 0:
         return None
     tb = sc.time
     s, k = _weights_grid(sc, pk.convergence.period, pk.w0.size)
-    every = int(pk.tb[5])
+    every = int(pk.tb[L.TB_WLOG_EVERY])
     n_w = min(wlog.shape[0], (nrows - 1) * tb.log_every // every + 1) if nrows else 0
     W = wlog[:n_w]
     tw = np.arange(n_w) * (every * tb.step)
     if log_weights and s > 1:
         W = W[::s]
         tw = tw[::s]
-    return weights_convergence(tw, W, log[:, 0], log[:, K.SIGNAL_NAMES.index("e")], pk.convergence,
+    return weights_convergence(tw, W, log[:, L.LOG_T], log[:, L.LOG_E], pk.convergence,
                                status_ok=ok, test_every=k)
 
 
@@ -831,6 +852,8 @@ def simulate_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
     """
     if not scenarios:
         raise ParameterError("simulate_batch needs at least one scenario")
+    from .batch import family_key, run_stacked, stack_runs
+
     check_run_size(scenarios[:1], allow_long=allow_long)
     packs = [pack_scenario(s) for s in scenarios]
     for s, p in zip(scenarios, packs):
@@ -838,52 +861,23 @@ def simulate_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
             raise ParameterError(f"simulate_batch: scenario {s.name!r} has a model plant (plant.model); "
                                  "run it with simulate")
     p0 = packs[0]
+    k0 = family_key(p0)
     for s, p in zip(scenarios, packs):
-        same_tb = np.array_equal(np.delete(p.tb, 5), np.delete(p0.tb, 5))  # [5]: weight log, unused here
-        if not (same_tb and np.array_equal(p.tf, p0.tf)):
+        k = family_key(p)
+        if k[:2] != k0[:2]:
             raise ParameterError(f"simulate_batch: scenario {s.name!r} has another time base than "
                                  f"{scenarios[0].name!r}")
-        same_basis = (p.basis is None and p0.basis is None) or (
-            p.basis is not None and p0.basis is not None and p.basis == p0.basis)
-        if not same_basis or p.w0.size != p0.w0.size or not np.array_equal(p.xsel, p0.xsel):
+        if k[2:] != k0[2:]:
             raise ParameterError(f"simulate_batch: scenario {s.name!r} has another FSNN basis/inputs "
                                  f"than {scenarios[0].name!r}")
-    n = len(packs)
-
-    def stack(attr: str) -> np.ndarray:
-        arrs = [np.atleast_1d(getattr(p, attr)) for p in packs]
-        width = max(a.shape[0] for a in arrs)
-        out = np.zeros((n, max(width, 1)))
-        for i, a in enumerate(arrs):
-            out[i, : a.shape[0]] = a
-        return out
-
-    ints = {k: np.array([getattr(p, k) for p in packs], dtype=np.int64)
-            for k in ("fkind", "rkind", "dkind", "ckind")}
-    w = stack("w0") if p0.w0.size else np.zeros((n, 0))
-    gains = stack("gains") if p0.w0.size else np.zeros((n, 0))
-    acc = np.zeros((n, K.N_ACC))
-    status = np.zeros((n, 2))
-    import numba
-
-    old = numba.get_num_threads()
-    if threads is not None:
-        numba.set_num_threads(int(threads))
-    try:
-        t0 = _time.perf_counter()
-        K.closed_loop_batch(stack("pp"), ints["fkind"], stack("fp"), ints["rkind"], stack("rp"),
-                            ints["dkind"], stack("dp"), ints["ckind"], stack("cp"), stack("lawp"),
-                            gains, p0.xsel, *_basis_args(p0.basis), p0.tb, p0.tf, stack("x0"), w,
-                            acc, status)
-        elapsed = _time.perf_counter() - t0
-    finally:
-        if threads is not None:
-            numba.set_num_threads(old)
-    sums = [_summary(acc[i], w[i]) for i in range(n)]
+    out = run_stacked(stack_runs(packs), threads=threads)
+    w = np.array(out.weights).reshape(len(packs), p0.w0.size)
+    sums = [_summary(out.acc[i], w[i]) for i in range(len(packs))]
     metrics = {k: np.array([s[k] for s in sums]) for k in sums[0]}
-    codes = status[:, 0].astype(int)
+    codes = out.status[:, L.ST_CODE].astype(int)
     return BatchResult(
         names=[s.name for s in scenarios], metrics=metrics,
         status=[K.STATUS_TEXT[c] for c in codes],
-        stopped_at=np.where(codes > 0, status[:, 1], np.nan), weights=w, elapsed_s=elapsed,
+        stopped_at=np.where(codes > 0, out.status[:, L.ST_TIME], np.nan), weights=w,
+        elapsed_s=out.elapsed_s,
     )

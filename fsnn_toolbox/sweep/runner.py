@@ -48,14 +48,6 @@ def result_format() -> str:
     return "parquet"
 
 
-def _basis_args(basis: Any) -> tuple[Any, ...]:
-    from ..model.basis import FourierBasis
-
-    if basis is None:
-        basis = FourierBasis((1,), ((-1.0, 1.0),), (1.0,))
-    return (*basis.kernel_args(), basis.work_size)
-
-
 def _law_name(law: Any) -> str:
     if law.w_max and law.w_max > 0:
         return "projection"
@@ -89,24 +81,12 @@ def _bound(spec: SweepSpec, sc: Any) -> tuple[float, float, float]:
     return b.r_radius, b.e_bound, (max(brk, eps) + spec.disturbance_bound) / a if a > 0 else math.nan
 
 
-def _mismatch(p: Any) -> tuple[float, float]:
-    """``(J - J_hat, B - B_hat)`` of a packed run: the inverse-dynamics part of the torque
-    error of the r-loop (J_hat = B_hat = 0 for PD alone; none for exact compensation)."""
-    ck = int(p.ckind)
-    if ck in (2, 3):
-        return float(p.pp[0] - p.cp[2]), float(p.pp[1] - p.cp[3])
-    if ck == 1:
-        return float(p.pp[0]), float(p.pp[1])
-    if ck == 5:
-        return 0.0, 0.0
-    return math.nan, math.nan
-
-
 def run_chunk(spec: SweepSpec, start: int, stop: int, *, threads: int | None = None) -> Any:
     """Simulate runs ``start <= i < stop`` of a sweep and return their rows.
 
-    Runs that share a time base and an FSNN basis go to the compiled batch together (one
-    call per group); each run's figures come from its own log.
+    The runs go to the sim stage's batch runner (:func:`fsnn_toolbox.sim.batch.run_families`:
+    one compiled call per group of runs sharing a time base and an FSNN basis); each run's
+    figures are the kernel's accumulators for it (no log is kept).
 
     Parameters
     ----------
@@ -122,12 +102,12 @@ def run_chunk(spec: SweepSpec, start: int, stop: int, *, threads: int | None = N
         One row per run, columns ``run, grid_point, sample``, the swept keys, then the
         figures (see :data:`~fsnn_toolbox.sweep.spec.FIGURES`) and ``status``.
     """
-    import numba
     import pandas as pd
 
-    from ..sim import _kernels as SK
+    from ..sim import layout as L
+    from ..sim.batch import run_families
+    from ..sim.layout import STATUS_TEXT
     from ..sim.simulator import pack_scenario
-    from . import _kernels as K
 
     vals = spec.run_values(start, stop)
     n = stop - start
@@ -135,91 +115,43 @@ def run_chunk(spec: SweepSpec, start: int, stop: int, *, threads: int | None = N
     packs = [pack_scenario(s) for s in scenarios]
     for s, p in zip(scenarios, packs):
         if p.pm is not None:
-            from ..errors import ConfigError
-
             raise ConfigError(f"sweep: run {s.name!r} has a model plant (plant.model), which the sweep's "
                               "batch does not run; simulate it with fsnn simulate")
-    groups: dict[tuple[Any, ...], list[int]] = {}
-    for j, p in enumerate(packs):
-        key = (p.tb.tobytes(), p.tf.tobytes(), p.xsel.tobytes(), p.w0.size,
-               None if p.basis is None else json.dumps(p.basis.to_dict(), sort_keys=True))
-        groups.setdefault(key, []).append(j)
-    acc = np.zeros((n, SK.N_ACC))
-    status = np.zeros((n, 2))
-    figs = np.zeros((n, K.N_FIG))
-    wnorm = np.zeros(n)
-    old = numba.get_num_threads()
-    if threads is not None:
-        numba.set_num_threads(int(threads))
-    try:
-        for idx in groups.values():
-            gp = [packs[j] for j in idx]
-            p0 = gp[0]
-            m = len(gp)
-
-            def stack(attr: str, gp: list[Any] = gp, m: int = m) -> np.ndarray:
-                arrs = [np.atleast_1d(np.asarray(getattr(p, attr), dtype=float)) for p in gp]
-                width = max(a.shape[0] for a in arrs)
-                out = np.zeros((m, max(width, 1)))
-                for i, a in enumerate(arrs):
-                    out[i, : a.shape[0]] = a
-                return out
-
-            def ints(attr: str, gp: list[Any] = gp) -> np.ndarray:
-                return np.array([getattr(p, attr) for p in gp], dtype=np.int64)
-
-            nw = p0.w0.size
-            w = stack("w0") if nw else np.zeros((m, 0))
-            gains = stack("gains") if nw else np.zeros((m, 0))
-            tb = p0.tb.copy()
-            tb[5] = 0
-            tb[6] = 1
-            n_log = int(tb[0] // tb[3] + 1)
-            t_eps = np.array([float(p0.tf[2]) - 20.0 * scenarios[j].plant.inertia
-                              / max(scenarios[j].controller.kv + scenarios[j].plant.damping, 1e-300)
-                              for j in idx])
-            mism = np.array([_mismatch(p) for p in gp]).reshape(m, 2)
-            a_g = np.zeros((m, SK.N_ACC))
-            s_g = np.zeros((m, 2))
-            f_g = np.zeros((m, K.N_FIG))
-            K.sweep_batch(stack("pp"), ints("fkind"), stack("fp"), ints("rkind"), stack("rp"),
-                          ints("dkind"), stack("dp"), ints("ckind"), stack("cp"), stack("lawp"),
-                          gains, p0.xsel, *_basis_args(p0.basis), tb, p0.tf, stack("x0"), w,
-                          t_eps, mism, n_log, a_g, s_g, f_g)
-            ii = np.asarray(idx)
-            acc[ii] = a_g
-            status[ii] = s_g
-            figs[ii] = f_g
-            wnorm[ii] = np.linalg.norm(w, axis=1) if nw else 0.0
-    finally:
-        if threads is not None:
-            numba.set_num_threads(old)
+    out = run_families(packs, threads=threads)
+    acc, status = out.acc, out.status
 
     def rms(s: np.ndarray, c: np.ndarray) -> np.ndarray:
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(c > 0, np.sqrt(s / np.where(c > 0, c, 1.0)), np.nan)
 
-    codes = status[:, 0].astype(int)
+    def fig(name: str) -> np.ndarray:
+        return acc[:, L.ACC_NAMES.index(name)]
+
+    rows = fig("n")  # log instants of each run
+    codes = status[:, L.ST_CODE].astype(int)
     diverged = codes != 0
     cols: dict[str, Any] = {k: vals[k] for k in ("run", "grid_point", "sample")}
     for par in spec.parameters:
         # the value applied to the key (factor x scenario value when relative)
         cols[par.column] = vals[par.column] * spec._base[par.key] if par.relative else vals[par.column]
-    f = {name: figs[:, i] for i, name in enumerate(K.FIG_NAMES)}
-    cols["rms_e_last"] = rms(acc[:, 4], acc[:, 5])
-    cols["max_e_last"] = f["max_e_last"]
-    cols["rms_e"] = rms(acc[:, 0], acc[:, 1])
-    cols["max_abs_e"] = acc[:, 7].copy()
-    cols["rms_tau"] = f["rms_tau"]
-    cols["max_tau"] = f["max_tau"]
-    cols["fsnn_friction_rmse_last"] = rms(acc[:, 6], acc[:, 5])
-    cols["w_norm_final"] = wnorm
-    cols["stick_fraction"] = f["stick_fraction"]
-    cols["sup_r_last"] = f["sup_r_last"]
-    cols["eps_realised"] = f["eps_realised"]
-    cols["q_amplitude_last"] = f["q_amplitude_last"]
-    cols["slips_last"] = f["slips_last"].astype(np.int64)
-    cols["slip_interval_last"] = f["slip_interval_last"]
+    slips = fig("slips_last")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cols["rms_e_last"] = rms(fig("sse_last"), fig("n_last"))
+        cols["max_e_last"] = fig("max_e_last").copy()
+        cols["rms_e"] = rms(fig("sse"), rows)
+        cols["max_abs_e"] = fig("max_e").copy()
+        cols["rms_tau"] = np.where(rows > 0, np.sqrt(fig("ss_tau") / np.where(rows > 0, rows, 1.0)), np.nan)
+        cols["max_tau"] = fig("max_tau").copy()
+        cols["fsnn_friction_rmse_last"] = rms(fig("sse_friction_last"), fig("n_last"))
+        cols["w_norm_final"] = out.w_norm
+        cols["stick_fraction"] = np.where(rows > 0, fig("n_stuck") / np.where(rows > 0, rows, 1.0), np.nan)
+        cols["sup_r_last"] = fig("sup_r_last").copy()
+        cols["eps_realised"] = fig("eps_realised").copy()
+        qlo, qhi = fig("q_min_last"), fig("q_max_last")
+        cols["q_amplitude_last"] = np.where(qhi >= qlo, 0.5 * (qhi - qlo), np.nan)
+        cols["slips_last"] = slips.astype(np.int64)
+        cols["slip_interval_last"] = np.where(slips > 1, (fig("slip_last") - fig("slip_first"))
+                                              / np.where(slips > 1, slips - 1, 1.0), np.nan)
     cols["hunting_last"] = cols["slips_last"] >= 2
     bounds = np.array([_bound(spec, s) for s in scenarios]).reshape(n, 3)
     a = np.array([s.controller.kv + s.plant.damping for s in scenarios])
@@ -241,8 +173,8 @@ def run_chunk(spec: SweepSpec, start: int, stop: int, *, threads: int | None = N
         ok = ok & (cols["rms_e_last"] <= spec.rms_e_max)
     cols["meets_spec"] = ok
     cols["diverged"] = diverged
-    cols["stopped_at_s"] = np.where(diverged, status[:, 1], np.nan)
-    cols["status"] = [SK.STATUS_TEXT[c] for c in codes]
+    cols["stopped_at_s"] = np.where(diverged, status[:, L.ST_TIME], np.nan)
+    cols["status"] = [STATUS_TEXT[c] for c in codes]
     return pd.DataFrame(cols)
 
 
