@@ -88,6 +88,9 @@ def main() -> None:
     print(f"   cores actually obtained (process CPU time / wall time): {cpu[1]:.2f} with 1 thread, "
           f"{cpu[2]:.2f} with 2; CPU time per run {1e3 * cpu[1] * times[1] / m:.1f} ms (1 thread), "
           f"{1e3 * cpu[2] * times[2] / m:.1f} ms (2 threads); load average {os.getloadavg()[0]:.2f}")
+    steps = spec.scenario.time.n_steps
+    print(f"   CPU time per run-step: {1e9 * cpu[1] * times[1] / (m * steps):.1f} ns (1 thread), "
+          f"{1e9 * cpu[2] * times[2] / (m * steps):.1f} ns (2 threads)")
 
     # 2. local
     t, c = time.perf_counter(), time.process_time()

@@ -23,7 +23,6 @@ other runs of its batch.
 
 from __future__ import annotations
 
-import json
 import time as _time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -136,8 +135,9 @@ def family_key(pack: Any) -> tuple[Any, ...]:
         Hashable.
     """
     tb = np.delete(pack.tb, L.TB_WLOG_EVERY)
-    return (tb.tobytes(), pack.tf.tobytes(), pack.xsel.tobytes(), pack.w0.size,
-            None if pack.basis is None else json.dumps(pack.basis.to_dict(), sort_keys=True))
+    basis = None if pack.basis is None else tuple(
+        np.asarray(a).tobytes() for a in basis_kernel_args(pack.basis))  # what the kernel sees of it
+    return (tb.tobytes(), pack.tf.tobytes(), pack.xsel.tobytes(), pack.w0.size, basis)
 
 
 def stack_runs(packs: Sequence[Any]) -> StackedRuns:

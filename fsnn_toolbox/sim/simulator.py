@@ -34,7 +34,7 @@ __all__ = ["simulate", "simulate_batch", "SimulationResult", "BatchResult", "pac
            "sampled_loop_factor", "rk4_eigenvalue", "check_run_size", "SIGNAL_NAMES", "INTEGRAL_COLUMN",
            "MAX_STEPS", "MAX_LOG_VALUES"]
 
-SIGNAL_NAMES = K.SIGNAL_NAMES
+SIGNAL_NAMES = L.SIGNAL_NAMES
 #: the extra logged column of a controller with integral action (the integrator state
 #: ``xi``: ``int e dt`` in rad s for ``pid``, ``int (kp e - q') dt`` in rad for a PI cascade);
 #: absent from every other run, so their columns stay :data:`SIGNAL_NAMES`
@@ -632,7 +632,7 @@ def check_run_size(scenarios: Sequence[Scenario], *, n_logged_weights: int = 0,
                 f"scenario {sc.name!r}: {tb.duration:g} s at step {tb.step:g} s is {tb.n_steps} steps, "
                 f"over the limit of {max_steps}; pass allow_long=True (fsnn simulate --allow-long) to run it"
             )
-        per_row = K.N_SIGNALS + n_logged_weights
+        per_row = L.N_SIGNALS + n_logged_weights
         total_log += (tb.n_steps // tb.log_every + 1) * per_row
     if total_log > max_log:
         raise ResourceLimitError(
@@ -693,7 +693,7 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
     check_run_size([scenario], n_logged_weights=pk.w0.size if log_weights else 0, allow_long=allow_long)
     tb = scenario.time
     n_log = tb.n_steps // tb.log_every + 1
-    columns = K.SIGNAL_NAMES + ((INTEGRAL_COLUMN,) if scenario.controller.has_integral else ())
+    columns = L.SIGNAL_NAMES + ((INTEGRAL_COLUMN,) if scenario.controller.has_integral else ())
     log = np.zeros((n_log, len(columns)))
     n_steps_total = int(pk.tb[L.TB_N_STEPS])
     nw = pk.w0.size
@@ -739,7 +739,7 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
     res = SimulationResult(
         name=scenario.name, signals=log[:nrows], columns=columns, weights=w,
         weights_history=wh, learning=pk.learning, basis=pk.basis, scheme=pk.scheme,
-        status=K.STATUS_TEXT[code], stopped_at=stopped, summary=summ, scenario=scenario,
+        status=L.STATUS_TEXT[code], stopped_at=stopped, summary=summ, scenario=scenario,
         elapsed_s=elapsed,
     )
     if conv is not None:
@@ -763,7 +763,7 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
         if f is not None and f > 2:
             extra = f" (the sampled loop factor (K_v + J lam + B) T / J = {f:.3g} > 2: unstable)"
         raise SimulationError(
-            f"{scenario.name}: simulation stopped at t = {stopped:.6g} s: {K.STATUS_TEXT[code]}{extra}"
+            f"{scenario.name}: simulation stopped at t = {stopped:.6g} s: {L.STATUS_TEXT[code]}{extra}"
         )
     return res
 
@@ -877,7 +877,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
     codes = out.status[:, L.ST_CODE].astype(int)
     return BatchResult(
         names=[s.name for s in scenarios], metrics=metrics,
-        status=[K.STATUS_TEXT[c] for c in codes],
+        status=[L.STATUS_TEXT[c] for c in codes],
         stopped_at=np.where(codes > 0, out.status[:, L.ST_TIME], np.nan), weights=w,
         elapsed_s=out.elapsed_s,
     )
