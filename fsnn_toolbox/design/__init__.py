@@ -13,6 +13,7 @@ from .check import Check, GainCheck, check_gains
 from .eps import EpsBound, eps_from_model, eps_from_residuals, eps_sup, weight_bound
 from .errorloop import ErrorLoop, error_loop, error_loop_system, l1_norms_closed_form
 from .gains import GainDesign, design_gains
+from .loop import LoopDescription
 from .sampled import (
     SampledBound,
     sampled_adaptation_bound,
@@ -22,6 +23,7 @@ from .sampled import (
 from .simcheck import SimulationCheck, crosscheck_simulation
 
 __all__ = [
+    "LoopDescription",
     "LAWS",
     "UltimateBounds",
     "ultimate_bounds",

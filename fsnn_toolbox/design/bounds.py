@@ -25,23 +25,13 @@ from dataclasses import asdict, dataclass
 
 from .._repr import short_repr
 from ..errors import param_error
+from ..sim.laws import LAW_NAMES
+from .loop import LoopDescription, as_loop, checked
 
 __all__ = ["LAWS", "UltimateBounds", "ultimate_bounds", "kv_min"]
 
-#: weight-law names accepted by the design stage (CLI ``--law``)
-LAWS = ("gradient", "sigma", "emod", "projection", "deadzone")
-
-
-def _pos(owner: str, name: str, value: float | None, *, strict: bool = True) -> float:
-    if value is None:
-        raise param_error(owner, name, "a float " + ("> 0" if strict else ">= 0"), value)
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise param_error(owner, name, "a float", value) from None
-    if not math.isfinite(v) or (v <= 0 if strict else v < 0):
-        raise param_error(owner, name, "a finite float " + ("> 0" if strict else ">= 0"), value)
-    return v
+#: weight-law names accepted by the design stage (CLI ``--law``): the sim stage's registry
+LAWS = LAW_NAMES
 
 
 @short_repr("law", "r_radius", "w_radius", "e_bound", "edot_bound", "guarantee")
@@ -114,13 +104,13 @@ class UltimateBounds:
 
 
 def ultimate_bounds(
-    law: str = "gradient",
+    law: str | LoopDescription = "gradient",
     *,
-    kv: float,
-    lam: float,
-    eps_bound: float,
-    disturbance_bound: float = 0.0,
-    damping: float = 0.0,
+    kv: float | None = None,
+    lam: float | None = None,
+    eps_bound: float | None = None,
+    disturbance_bound: float | None = None,
+    damping: float | None = None,
     sigma: float | None = None,
     kappa: float | None = None,
     w_bound: float | None = None,
@@ -133,8 +123,8 @@ def ultimate_bounds(
 
     Parameters
     ----------
-    law : {"gradient", "sigma", "emod", "projection", "deadzone"}
-        ``gradient``: ``W^' = F phi r`` (paper eq. 28); ``sigma``: ``- sigma F W^``
+    law : {"gradient", "sigma", "emod", "projection", "deadzone"} or LoopDescription
+        The whole loop (then no other argument), or the law's name: ``gradient``: ``W^' = F phi r`` (paper eq. 28); ``sigma``: ``- sigma F W^``
         (Ioannou & Kokotovic 1983); ``emod``: ``- kappa F |r| W^`` (Narendra & Annaswamy
         1987); ``projection``: the gradient projected onto ``||W^|| <= w_max``;
         ``deadzone``: no adaptation while ``|r| <= dead_zone``.
@@ -144,10 +134,10 @@ def ultimate_bounds(
         ``lambda`` in 1/s, > 0.
     eps_bound : float
         ``eps_N``, bound on the reconstruction error, N m, >= 0.
-    disturbance_bound : float
-        ``b_d``, bound on the disturbance torque, N m, >= 0.
-    damping : float
-        Plant damping ``B`` (a lower bound of it), N m s/rad, >= 0.
+    disturbance_bound : float, optional
+        ``b_d``, bound on the disturbance torque, N m, >= 0 (default 0).
+    damping : float, optional
+        Plant damping ``B`` (a lower bound of it), N m s/rad, >= 0 (default 0).
     sigma : float, optional
         sigma-modification gain in 1/s (``sigma`` law), > 0.
     kappa : float, optional
@@ -175,86 +165,57 @@ def ultimate_bounds(
     (0.5, 0.033333)
     """
     owner = "ultimate_bounds"
-    if law not in LAWS:
-        raise param_error(owner, "law", f"one of {LAWS}", law)
-    kv = _pos(owner, "kv", kv)
-    lam = _pos(owner, "lam", lam)
-    eps = _pos(owner, "eps_bound", eps_bound, strict=False)
-    bd = _pos(owner, "disturbance_bound", disturbance_bound, strict=False)
-    B = _pos(owner, "damping", damping, strict=False)
-    a = kv + B
-    b = eps + bd
-    base = b / a
-    dz_used = math.nan
-    if law == "gradient":
-        r_rad, w_rad = base, math.inf
-        peak = b * b / (4 * a)
-        guarantee = "mean-square"
-        source = "paper eq. 39; Ioannou & Sun 1996 ch. 8 (mean-square bound, parameter drift)"
-    elif law == "sigma":
-        s = _pos(owner, "sigma", sigma)
-        wb = _pos(owner, "w_bound", w_bound, strict=False)
-        peak = b * b / (4 * a) + s * wb * wb / 4
-        r_rad = b / (2 * a) + math.sqrt(peak / a)
-        w_rad = wb / 2 + math.sqrt(peak / s)
-        guarantee = "uniformly ultimately bounded"
-        source = "Ioannou & Kokotovic 1984 (sigma-modification); Ioannou & Sun 1996 ch. 8"
-    elif law == "emod":
-        k = _pos(owner, "kappa", kappa)
-        wb = _pos(owner, "w_bound", w_bound, strict=False)
-        c = b + k * wb * wb / 4
-        r_rad = c / a
-        w_rad = wb / 2 + math.sqrt(wb * wb / 4 + b / k)
-        # max over the set of |r| (c - a|r| - kappa (w - W_B/2)^2), at w = W_B/2, |r| = c/(2a)
-        peak = c * c / (4 * a)
-        guarantee = "uniformly ultimately bounded"
-        source = "Narendra & Annaswamy 1987 (e-mod); Lewis, Yesildirek & Liu 1996; Lewis et al. 1999"
-    elif law == "projection":
-        m = _pos(owner, "w_max", w_max)
-        wb = m if w_bound is None else _pos(owner, "w_bound", w_bound, strict=False)
+    loop = as_loop(owner, law if isinstance(law, LoopDescription) else None,
+                   law=None if isinstance(law, LoopDescription) else law, kv=kv, lam=lam,
+                   eps_bound=eps_bound, disturbance_bound=disturbance_bound, damping=damping,
+                   sigma=sigma, kappa=kappa, w_bound=w_bound, w_max=w_max, dead_zone=dead_zone,
+                   inertia=inertia, adaptation_gain=adaptation_gain)
+    kind = loop.kind
+    lam_ = loop.need("lam", owner)
+    a = loop.need("kv", owner) + loop.damping
+    b = loop.need("eps_bound", owner) + loop.disturbance_bound
+    for name in kind.parameters:
+        loop.need(name, owner)
+    wb = loop.w_bound
+    if kind.projects:   # W_B defaults to the projection radius M, and W_B <= M
+        m = loop.need("w_max", owner)
+        wb = m if wb is None else wb
         if wb > m:
             raise param_error(owner, "w_max", f"a projection radius >= w_bound = {wb!r}", m)
-        r_rad, w_rad = base, m + wb
-        peak = b * b / (4 * a)
-        guarantee = "uniformly ultimately bounded"
-        source = "Ioannou & Sun 1996 ch. 8 (parameter projection onto ||W^|| <= M)"
-    else:  # deadzone
-        dz_used = base if dead_zone is None else _pos(owner, "dead_zone", dead_zone)
-        r_rad, w_rad = max(dz_used, base), math.inf
-        peak = b * b / (4 * a)
-        guarantee = "bounded, r ultimately in the dead zone"
-        source = "Ioannou & Sun 1996 ch. 8 (dead zone); Lewis et al. 1999"
+    params = {"sigma": loop.sigma or 0.0, "kappa": loop.kappa or 0.0, "w_bound": wb or 0.0}
+    base = b / a
+    r_rad = kind.claimed_r_radius(a, b, dead_zone=loop.dead_zone, **params)
+    w_rad = kind.w_radius(a, b, w_max=loop.w_max or 0.0, **params)
     level = math.nan
-    if inertia is not None and adaptation_gain is not None and math.isfinite(w_rad):
-        J = _pos(owner, "inertia", inertia)
-        F = _pos(owner, "adaptation_gain", adaptation_gain)
-        level = math.sqrt(r_rad * r_rad + w_rad * w_rad / (J * F))
+    if loop.inertia is not None and loop.adaptation_gain is not None and math.isfinite(w_rad):
+        level = math.sqrt(r_rad * r_rad + w_rad * w_rad / (loop.inertia * loop.adaptation_gain))
     return UltimateBounds(
-        law=law,
+        law=kind.name,
         effective_gain=a,
         disturbance_total=b,
-        lam=lam,
+        lam=lam_,
         r_radius=r_rad,
         w_radius=w_rad,
-        e_bound=r_rad / lam,
+        e_bound=r_rad / lam_,
         edot_bound=2 * r_rad,
         dead_zone_width=base,
-        dead_zone_used=dz_used,
-        lyapunov_peak=peak,
+        dead_zone_used=kind.dead_zone_used(base, loop.dead_zone),
+        lyapunov_peak=kind.peak(a, b, **params),
         r_level_set=level,
-        guarantee=guarantee,
-        source=source,
+        guarantee=kind.guarantee,
+        source=kind.source,
     )
 
 
 def kv_min(
     e_max: float,
+    loop: LoopDescription | None = None,
     *,
-    lam: float,
-    eps_bound: float,
-    disturbance_bound: float = 0.0,
-    damping: float = 0.0,
-    law: str = "gradient",
+    lam: float | None = None,
+    eps_bound: float | None = None,
+    disturbance_bound: float | None = None,
+    damping: float | None = None,
+    law: str | None = None,
     sigma: float | None = None,
     kappa: float | None = None,
     w_bound: float | None = None,
@@ -273,6 +234,8 @@ def kv_min(
     ----------
     e_max : float
         Tracking spec on ``|e|`` in rad, > 0.
+    loop : LoopDescription, optional
+        The loop (its ``K_v`` is not used), instead of the keyword arguments.
     lam, eps_bound, disturbance_bound, damping, law, sigma, kappa, w_bound
         As in :func:`ultimate_bounds`.
 
@@ -286,20 +249,14 @@ def kv_min(
     6.6667
     """
     owner = "kv_min"
-    if law not in LAWS:
-        raise param_error(owner, "law", f"one of {LAWS}", law)
-    R = _pos(owner, "e_max", e_max) * _pos(owner, "lam", lam)
-    b = _pos(owner, "eps_bound", eps_bound, strict=False) + _pos(
-        owner, "disturbance_bound", disturbance_bound, strict=False)
-    B = _pos(owner, "damping", damping, strict=False)
-    if law == "sigma":
-        s = _pos(owner, "sigma", sigma)
-        wb = _pos(owner, "w_bound", w_bound, strict=False)
-        a = b / R + s * wb * wb / (4 * R * R)
-    elif law == "emod":
-        k = _pos(owner, "kappa", kappa)
-        wb = _pos(owner, "w_bound", w_bound, strict=False)
-        a = (b + k * wb * wb / 4) / R
-    else:
-        a = b / R
-    return max(0.0, a - B)
+    loop = as_loop(owner, loop, lam=lam, eps_bound=eps_bound,
+                   disturbance_bound=disturbance_bound, damping=damping, law=law, sigma=sigma,
+                   kappa=kappa, w_bound=w_bound)
+    kind = loop.kind
+    R = checked(owner, "e_max", e_max) * loop.need("lam", owner)
+    b = loop.need("eps_bound", owner) + loop.disturbance_bound
+    for name in kind.radius_parameters:
+        loop.need(name, owner)
+    a = kind.gain_for_radius(b, R, sigma=loop.sigma or 0.0, kappa=loop.kappa or 0.0,
+                             w_bound=loop.w_bound or 0.0)
+    return max(0.0, a - loop.damping)

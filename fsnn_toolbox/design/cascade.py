@@ -27,8 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import param_error
 from .check import Check
+from .loop import checked
 
 __all__ = ["CascadeCheck", "check_cascade"]
 
@@ -114,16 +114,8 @@ class CascadeCheck:
         return "\n".join(lines)
 
 
-def _num(name: str, v: Any, *, strict: bool = True, allow_none: bool = False) -> float | None:
-    if v is None and allow_none:
-        return None
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise param_error("check_cascade", name, "a float", v) from None
-    if not math.isfinite(x) or (x <= 0 if strict else x < 0):
-        raise param_error("check_cascade", name, "a finite float " + ("> 0" if strict else ">= 0"), v)
-    return x
+def _num(name: str, v: Any, *, strict: bool = True, allow_none: bool = False) -> Any:
+    return checked("check_cascade", name, v, strict=strict, allow_none=allow_none)
 
 
 def check_cascade(

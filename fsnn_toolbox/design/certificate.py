@@ -28,8 +28,10 @@ import numpy as np
 
 from .._repr import short_repr
 from ..errors import param_error
+from ..sim.laws import law_kind
 from ._casadi import casadi, ipopt_options, solve_multistart
-from .bounds import LAWS, UltimateBounds, ultimate_bounds
+from .bounds import UltimateBounds, ultimate_bounds
+from .loop import LoopDescription, as_loop
 
 __all__ = ["Certificate", "lyapunov_derivative", "lyapunov_certificate"]
 
@@ -67,15 +69,15 @@ def lyapunov_derivative(law: str, r: float, eps: float, d: float, w_tilde: Any, 
     float
         ``L'`` in N m rad/s (W).
     """
+    kind = law_kind(law, "lyapunov_derivative")
     wt = np.asarray(w_tilde, float)
     w = np.asarray(w_ideal, float)
     wh = w - wt
     val = -a * r * r + r * (eps + d)
-    if law == "sigma":
-        val += sigma * float(wt @ wh)
-    elif law == "emod":
-        val += kappa * abs(r) * float(wt @ wh)
-    elif law == "projection" and phi is not None:
+    term = kind.lyapunov_term(abs(r), float(wt @ wh), sigma=sigma, kappa=kappa)
+    if term is not None:
+        val += term
+    elif kind.projects and phi is not None:
         ph = np.asarray(phi, float)
         nh = float(wh @ wh)
         if nh >= w_max * w_max * (1 - 1e-12) and float(wh @ ph) * r > 0:
@@ -88,7 +90,8 @@ def _solver(law: str, active: bool) -> Any:
     if key in _SOLVERS:
         return _SOLVERS[key]
     ca = casadi()
-    n = 3 + 2 * _DIM + (_DIM if law == "projection" else 0)
+    kind = law_kind(law)
+    n = 3 + 2 * _DIM + (_DIM if kind.projects else 0)
     x = ca.SX.sym("x", n)
     p = ca.SX.sym("p", len(_P))
     a, eps_n, b_d, sig, kap, w_b, m, pp, rs, ws = (p[i] for i in range(len(_P)))
@@ -102,11 +105,10 @@ def _solver(law: str, active: bool) -> Any:
     ld = -a * r * r + r * (eps + d)
     g = [ca.dot(x[3 + _DIM:3 + 2 * _DIM], x[3 + _DIM:3 + 2 * _DIM]),  # (||W|| / ws)^2
          ca.dot(x[3:3 + _DIM], x[3:3 + _DIM])]                          # (||W~|| / ws)^2
-    if law == "sigma":
-        ld = ld + sig * ca.dot(wt, wh)
-    elif law == "emod":
-        ld = ld + kap * r * ca.dot(wt, wh)
-    elif law == "projection":
+    term = kind.lyapunov_term(r, ca.dot(wt, wh), sigma=sig, kappa=kap)  # r >= 0 here
+    if term is not None:
+        ld = ld + term
+    elif kind.projects:
         phi = x[3 + 2 * _DIM:]
         g.append(ca.dot(wh, wh) / (ws * ws))       # (||W^|| / ws)^2
         g.append(ca.dot(phi, phi))                 # ||phi||^2
@@ -166,17 +168,18 @@ class Certificate:
 def lyapunov_certificate(
     bounds: UltimateBounds | None = None,
     *,
-    law: str = "gradient",
+    loop: LoopDescription | None = None,
+    law: str | None = None,
     kv: float | None = None,
     lam: float | None = None,
     eps_bound: float | None = None,
-    disturbance_bound: float = 0.0,
-    damping: float = 0.0,
+    disturbance_bound: float | None = None,
+    damping: float | None = None,
     sigma: float | None = None,
     kappa: float | None = None,
     w_bound: float | None = None,
     w_max: float | None = None,
-    phi_norm_sq: float = 1.0,
+    phi_norm_sq: float | None = None,
     r_radius: float | None = None,
     w_radius: float | None = None,
     box_factor: float = 10.0,
@@ -188,13 +191,15 @@ def lyapunov_certificate(
     Parameters
     ----------
     bounds : UltimateBounds, optional
-        The claim to certify; built with :func:`ultimate_bounds` from the keyword arguments
-        when omitted.  The keywords (``law``, ``kv``, ...) are needed either way for the law's
+        The claim to certify; built with :func:`ultimate_bounds` from the loop when omitted.
+        The loop (or the keywords ``law``, ``kv``, ...) is needed either way for the law's
         parameters; with ``bounds`` given, ``law`` and ``a``, ``b`` come from it.
+    loop : LoopDescription, optional
+        The loop, instead of the keywords from ``law`` to ``phi_norm_sq``.
     law, kv, lam, eps_bound, disturbance_bound, damping, sigma, kappa, w_bound, w_max
         As in :func:`ultimate_bounds`.
-    phi_norm_sq : float
-        ``||phi||^2`` (projection law only; the others do not depend on it).
+    phi_norm_sq : float, optional
+        ``||phi||^2`` (projection law only; the others do not depend on it; default 1).
     r_radius, w_radius : float, optional
         Override the claimed radii (for instance to show that a smaller claim fails).
     box_factor : float
@@ -209,28 +214,33 @@ def lyapunov_certificate(
     Certificate
     """
     owner = "lyapunov_certificate"
+    if loop is None and bounds is None and (kv is None or lam is None or eps_bound is None):
+        raise param_error(owner, "bounds", "an UltimateBounds or kv, lam and eps_bound", None)
+    if loop is None and bounds is not None and law is None:
+        law = bounds.law
+    loop = as_loop(owner, loop, law=law, kv=kv, lam=lam, eps_bound=eps_bound,
+                   disturbance_bound=disturbance_bound, damping=damping, sigma=sigma,
+                   kappa=kappa, w_bound=w_bound, w_max=w_max, phi_norm_sq=phi_norm_sq)
     if bounds is None:
-        if kv is None or lam is None or eps_bound is None:
-            raise param_error(owner, "bounds", "an UltimateBounds or kv, lam and eps_bound", None)
-        bounds = ultimate_bounds(law, kv=kv, lam=lam, eps_bound=eps_bound,
-                                 disturbance_bound=disturbance_bound, damping=damping,
-                                 sigma=sigma, kappa=kappa, w_bound=w_bound, w_max=w_max)
-    law = bounds.law
-    if law not in LAWS:  # pragma: no cover - UltimateBounds only carries valid laws
-        raise param_error(owner, "law", f"one of {LAWS}", law)
+        bounds = ultimate_bounds(loop)
+    kind = law_kind(bounds.law, owner)
+    law = kind.name
     if n_starts < 1:
         raise param_error(owner, "n_starts", "an int >= 1", n_starts)
     a = bounds.effective_gain
     b = bounds.disturbance_total
-    b_d = float(disturbance_bound)
-    eps_n = float(eps_bound) if eps_bound is not None else max(0.0, b - b_d)
+    b_d = loop.disturbance_bound
+    eps_n = loop.eps_bound if loop.eps_bound is not None else max(0.0, b - b_d)
     rr = float(bounds.r_radius if r_radius is None else r_radius)
     wr = float(bounds.w_radius if w_radius is None else w_radius)
-    sig = float(sigma or 0.0)
-    kap = float(kappa or 0.0)
-    wb = float(w_bound if w_bound is not None else (w_max if law == "projection" else 0.0) or 0.0)
-    m = float(w_max) if (law == "projection" and w_max is not None) else math.inf
-    uses_w = law in ("sigma", "emod", "projection")
+    sig = loop.sigma or 0.0
+    kap = loop.kappa or 0.0
+    w_max = loop.w_max
+    wb = float(loop.w_bound if loop.w_bound is not None else (w_max if kind.projects else 0.0)
+               or 0.0)
+    m = float(w_max) if (kind.projects and w_max is not None) else math.inf
+    phi_norm_sq = loop.phi_norm_sq or 1.0
+    uses_w = kind.uses_weight_bound
     ws = max(wb, wr if math.isfinite(wr) else 0.0, m if math.isfinite(m) else 0.0, 1e-12)
     rs = rr if rr > 0 else 1.0
     r_box = box_factor * rr
@@ -238,7 +248,7 @@ def lyapunov_certificate(
     pvec = np.array([a, eps_n, b_d, sig, kap, wb, m if math.isfinite(m) else 1.0,
                      float(phi_norm_sq), rs, ws])
     rng = np.random.default_rng(seed)
-    nx = 3 + 2 * _DIM + (_DIM if law == "projection" else 0)
+    nx = 3 + 2 * _DIM + (_DIM if kind.projects else 0)
     inf = np.inf
     best_val, best_arg = -inf, {}
     n_solves = n_ok = 0
@@ -246,9 +256,9 @@ def lyapunov_certificate(
     pieces = [("|r| >= r_radius", rr / rs)]
     # projection bounds W~ by invariance of the ball, not through L': only sigma and e-mod
     # claim L' < 0 for large ||W~||
-    if law in ("sigma", "emod") and math.isfinite(wr):
+    if kind.bounds_weights and math.isfinite(wr):
         pieces.append(("||W~|| >= w_radius", 0.0))
-    actives = [False, True] if law == "projection" else [False]
+    actives = [False, True] if kind.projects else [False]
     for piece, r_lo in pieces:
         for active in actives:
             solver = _solver(law, active)
@@ -259,7 +269,7 @@ def lyapunov_certificate(
             wt2_lo = (wr / ws) ** 2 if piece.startswith("||W~||") else 0.0
             lbg = [0.0, wt2_lo]
             ubg = [(wb / ws) ** 2, (w_box / ws) ** 2]
-            if law == "projection":
+            if kind.projects:
                 lbg += [0.0 if not active else (m / ws) ** 2, 0.0, 0.0 if active else -inf]
                 ubg += [(m / ws) ** 2, float(phi_norm_sq), inf]
             starts = []
@@ -273,7 +283,7 @@ def lyapunov_certificate(
                 x0[3 + _DIM:3 + 2 * _DIM] = (wb / ws) * wdir
                 wt_norm = max(math.sqrt(wt2_lo), 0.5 * wb / ws)
                 x0[3:3 + _DIM] = wt_norm * wdir
-                if law == "projection":
+                if kind.projects:
                     x0[3 + 2 * _DIM:] = math.sqrt(phi_norm_sq) * wdir
                 starts.append(x0)
             for _ in range(n_starts):
@@ -285,7 +295,7 @@ def lyapunov_certificate(
                 tv = rng.normal(size=_DIM)
                 lo_t = math.sqrt(wt2_lo)
                 x0[3:3 + _DIM] = rng.uniform(lo_t, max(lo_t, w_box / ws)) * tv / np.linalg.norm(tv)
-                if law == "projection":
+                if kind.projects:
                     pv = rng.normal(size=_DIM)
                     x0[3 + 2 * _DIM:] = math.sqrt(phi_norm_sq) * pv / np.linalg.norm(pv)
                 starts.append(x0)

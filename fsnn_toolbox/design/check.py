@@ -16,12 +16,12 @@ from typing import Any
 import numpy as np
 
 from .._repr import short_repr
-from ..errors import param_error
-from .bounds import LAWS, UltimateBounds, kv_min, ultimate_bounds
+from .bounds import UltimateBounds, kv_min, ultimate_bounds
 from .certificate import Certificate, lyapunov_certificate
 from .eps import EpsBound
 from .errorloop import ErrorLoop, error_loop
-from .sampled import SampledBound, sampled_adaptation_bound
+from .loop import LoopDescription, as_loop, checked
+from .sampled import SampledBound, sampled_bound
 
 __all__ = ["Check", "GainCheck", "check_gains"]
 
@@ -231,28 +231,17 @@ class GainCheck:
         return "\n".join(lines)
 
 
-def _num(owner: str, name: str, v: Any, *, strict: bool = True, allow_none: bool = False) -> Any:
-    if v is None and allow_none:
-        return None
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise param_error(owner, name, "a float", v) from None
-    if not math.isfinite(x) or (x <= 0 if strict else x < 0):
-        raise param_error(owner, name, "a finite float " + ("> 0" if strict else ">= 0"), v)
-    return x
-
-
 def check_gains(
+    loop: LoopDescription | None = None,
     *,
-    inertia: float,
-    kv: float,
-    lam: float,
-    eps_bound: float | EpsBound,
-    damping: float = 0.0,
-    disturbance_bound: float = 0.0,
+    inertia: float | None = None,
+    kv: float | None = None,
+    lam: float | None = None,
+    eps_bound: float | EpsBound | None = None,
+    damping: float | None = None,
+    disturbance_bound: float | None = None,
     e_max: float | None = None,
-    law: str = "gradient",
+    law: str | None = None,
     sigma: float | None = None,
     kappa: float | None = None,
     w_bound: float | None = None,
@@ -274,6 +263,11 @@ def check_gains(
 
     Parameters
     ----------
+    loop : LoopDescription, optional
+        The loop (plant, gains, law, ``eps_N``, ``b_d``, ``F``, ``T``, ``||phi||^2``),
+        instead of the keyword arguments from ``inertia`` to ``phi_norm_sq`` (an
+        :class:`EpsBound` may still be given as ``eps_bound``; its ``eps_bound`` must be
+        the loop's).
     inertia : float
         ``J`` in kg m^2.
     kv : float
@@ -283,14 +277,14 @@ def check_gains(
     eps_bound : float or EpsBound
         ``eps_N`` in N m, or an :class:`EpsBound` (from :func:`eps_from_model`,
         :func:`eps_sup`), whose ``w_bound`` and ``phi_norm_sq`` are used when not given.
-    damping : float
-        ``B`` (a lower bound), N m s/rad.
-    disturbance_bound : float
-        ``b_d`` in N m.
+    damping : float, optional
+        ``B`` (a lower bound), N m s/rad (default 0).
+    disturbance_bound : float, optional
+        ``b_d`` in N m (default 0).
     e_max : float, optional
         Tracking spec on ``|e|`` in rad: adds the ``tracking_spec`` check and ``kv_min``.
-    law : {"gradient", "sigma", "emod", "projection", "deadzone"}
-        Weight law.
+    law : {"gradient", "sigma", "emod", "projection", "deadzone"}, optional
+        Weight law (default gradient).
     sigma, kappa, w_bound, w_max, dead_zone
         The law's parameters (see :func:`ultimate_bounds`).  For projection ``w_max`` is the
         radius ``M``; ``w_bound`` (``W_B``) defaults to it, and a ``W_B > M`` fails the
@@ -324,66 +318,61 @@ def check_gains(
     (0.5, 0.0333, 6.67, False)
     """
     owner = "check_gains"
-    if law not in LAWS:
-        raise param_error(owner, "law", f"one of {LAWS}", law)
-    J = _num(owner, "inertia", inertia)
-    kv = _num(owner, "kv", kv)
-    lam = _num(owner, "lam", lam)
-    B = _num(owner, "damping", damping, strict=False)
-    bd = _num(owner, "disturbance_bound", disturbance_bound, strict=False)
-    e_max = _num(owner, "e_max", e_max, allow_none=True)
-    T = _num(owner, "sample_time", sample_time, allow_none=True)
-    F = _num(owner, "adaptation_gain", adaptation_gain, allow_none=True)
-    U = _num(owner, "torque_limit", torque_limit, allow_none=True)
-    if isinstance(eps_bound, EpsBound):
-        eps = eps_bound
-    else:
-        eps = EpsBound(eps_bound=_num(owner, "eps_bound", eps_bound, strict=False),
-                       source="given")
-    eps_n = float(eps.eps_bound)
-    if w_bound is None and math.isfinite(eps.w_bound):
-        w_bound = eps.w_bound
-    if phi_norm_sq is None and "phi_norm_sq" in eps.details:
-        phi_norm_sq = float(eps.details["phi_norm_sq"])
+    eps = eps_bound if isinstance(eps_bound, EpsBound) else None
+    eps_value = eps_bound if eps is None else None
+    if eps is not None and loop is None:
+        # the bound's own W_B and ||phi||^2 (from a model) stand in for ones not given
+        eps_value = eps.eps_bound
+        if w_bound is None and math.isfinite(eps.w_bound):
+            w_bound = eps.w_bound
+        if phi_norm_sq is None and "phi_norm_sq" in eps.details:
+            phi_norm_sq = float(eps.details["phi_norm_sq"])
+    loop = as_loop(owner, loop, inertia=inertia, kv=kv, lam=lam, eps_bound=eps_value,
+                   damping=damping, disturbance_bound=disturbance_bound, law=law, sigma=sigma,
+                   kappa=kappa, w_bound=w_bound, w_max=w_max, dead_zone=dead_zone,
+                   adaptation_gain=adaptation_gain, sample_time=sample_time,
+                   phi_norm_sq=phi_norm_sq or None)
+    J, kv_, lam_ = loop.need("inertia", owner), loop.need("kv", owner), loop.need("lam", owner)
+    B, bd, eps_n = loop.damping, loop.disturbance_bound, loop.need("eps_bound", owner)
+    T, F, P0 = loop.sample_time, loop.adaptation_gain, loop.phi_norm_sq
+    if eps is None:
+        eps = EpsBound(eps_bound=eps_n, source="given")
+    e_max = checked(owner, "e_max", e_max, allow_none=True)
+    U = checked(owner, "torque_limit", torque_limit, allow_none=True)
+    kind = loop.kind
     checks: list[Check] = []
-    w_bound_law = w_bound
-    if law == "projection":
-        M = _num(owner, "w_max", w_max)
-        wb = M if w_bound is None else _num(owner, "w_bound", w_bound, strict=False)
+    law_loop = loop
+    if kind.projects:   # W_B defaults to the projection radius M; W_B > M fails a check
+        M = loop.need("w_max", owner)
+        wb = M if loop.w_bound is None else loop.w_bound
         checks.append(Check("projection_radius", wb <= M, wb, M, "N m",
                             "W_B = ||W|| of the ideal weights <= projection radius M"))
-        w_bound_law = min(wb, M)
-    bounds = ultimate_bounds(law, kv=kv, lam=lam, eps_bound=eps_n, disturbance_bound=bd,
-                             damping=B, sigma=sigma, kappa=kappa, w_bound=w_bound_law,
-                             w_max=w_max, dead_zone=dead_zone, inertia=J, adaptation_gain=F)
+        law_loop = loop.replace(w_bound=min(wb, M))
+    bounds = ultimate_bounds(law_loop)
     kvm = math.nan
     if e_max is not None:
-        kvm = kv_min(e_max, lam=lam, eps_bound=eps_n, disturbance_bound=bd, damping=B,
-                     law=law, sigma=sigma, kappa=kappa, w_bound=w_bound_law)
+        kvm = kv_min(e_max, law_loop)
         checks.append(Check("tracking_spec", bounds.e_bound <= e_max, bounds.e_bound, e_max,
                             "rad", f"ultimate |e| bound r_bound / lambda <= e_max "
                             f"(needs K_v >= {kvm:.6g})"))
-    if law == "deadzone":
+    if kind.has_dead_zone:
         checks.append(Check("dead_zone_width", bounds.dead_zone_used >= bounds.dead_zone_width
                             * (1 - 1e-12), bounds.dead_zone_used, bounds.dead_zone_width,
                             "rad/s", "dead-zone width >= (eps_N + b_d) / (K_v + B)"))
-    loop = error_loop(J, kv, lam, damping=B)
-    checks.append(Check("error_loop_stable", bool(np.max(loop.poles.real) < 0),
-                        float(np.max(loop.poles.real)), 0.0, "1/s",
+    eloop = error_loop(loop)
+    checks.append(Check("error_loop_stable", bool(np.max(eloop.poles.real) < 0),
+                        float(np.max(eloop.poles.real)), 0.0, "1/s",
                         "slowest pole of the (e, r) loop < 0"))
     cert = None
     if certificate:
-        cert = lyapunov_certificate(bounds, eps_bound=eps_n, disturbance_bound=bd,
-                                    sigma=sigma, kappa=kappa, w_bound=w_bound_law,
-                                    w_max=w_max, phi_norm_sq=phi_norm_sq or 1.0, seed=seed)
+        cert = lyapunov_certificate(bounds, loop=law_loop, seed=seed)
         checks.append(Check("lyapunov_certificate", cert.passed, cert.max_derivative,
                             cert.tolerance, "W", "max L' outside the claimed ultimate set "
                             "<= 0 (CasADi multistart)"))
     sampled = None
     if T is not None:
-        P = float(phi_norm_sq) if phi_norm_sq else math.nan
-        sampled = sampled_adaptation_bound(P if math.isfinite(P) else 1.0, inertia=J, kv=kv,
-                                           lam=lam, sample_time=T, damping=B)
+        P = float(P0) if P0 else math.nan
+        sampled = sampled_bound(loop, P if math.isfinite(P) else 1.0)
         if not math.isfinite(P):
             # without ||phi||^2 only the PD part is meaningful
             sampled = dataclasses.replace(sampled, phi_norm_sq=math.nan,
@@ -401,22 +390,22 @@ def check_gains(
     if U is not None:
         tau_ff = J * float(reference_accel_max) + B * float(reference_velocity_max) + float(
             friction_max)
-        tau_peak = tau_ff + (kv + B + 2 * J * lam) * max(bounds.r_radius,
+        tau_peak = tau_ff + (kv_ + B + 2 * J * lam_) * max(bounds.r_radius,
                                                           float(initial_filtered_error))
         checks.append(Check("torque_limit", tau_peak <= U, tau_peak, U, "N m",
                             "J|q_d''| + B|q_d'| + max|F| + (K_v + B + 2 J lambda) max(r_bound, "
                             "|r(0)|) <= U"))
     if static_friction is not None and e_max is not None:
-        band = float(static_friction) / ((kv + B) * lam)
+        band = float(static_friction) / ((kv_ + B) * lam_)
         checks.append(Check("stick_band", band <= e_max, band, e_max, "rad",
                             "F_s / ((K_v + B) lambda) <= e_max"))
     passed = all(c.passed for c in checks)
     return GainCheck(
-        inertia=J, damping=B, kv=kv, lam=lam, law=law, eps=eps, disturbance_bound=bd,
+        inertia=J, damping=B, kv=kv_, lam=lam_, law=kind.name, eps=eps, disturbance_bound=bd,
         e_max=e_max if e_max is not None else math.nan, bounds=bounds, kv_min=kvm,
-        e_bound_l1=loop.l1_closed_form["e"] * (eps_n + bd),
-        edot_bound_l1=loop.l1_closed_form["edot"] * (eps_n + bd),
-        loop=loop, certificate=cert, sampled=sampled, torque_peak=tau_peak,
+        e_bound_l1=eloop.l1_closed_form["e"] * (eps_n + bd),
+        edot_bound_l1=eloop.l1_closed_form["edot"] * (eps_n + bd),
+        loop=eloop, certificate=cert, sampled=sampled, torque_peak=tau_peak,
         adaptation_gain=F if F is not None else math.nan,
         sample_time=T if T is not None else math.nan, checks=checks, passed=passed,
     )

@@ -24,46 +24,25 @@ from typing import Any
 import numpy as np
 
 from .._repr import short_repr
-from ..errors import param_error
+from .loop import LoopDescription, as_loop
 
 __all__ = ["ErrorLoop", "error_loop", "error_loop_system", "l1_norms_closed_form"]
 
 
-def _pos(name: str, v: float, strict: bool = True) -> float:
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise param_error("error_loop", name, "a float", v) from None
-    if not math.isfinite(x) or (x <= 0 if strict else x < 0):
-        raise param_error("error_loop", name, "a finite float " + ("> 0" if strict else ">= 0"), v)
-    return x
+def _loop(inertia: float | LoopDescription, kv: float | None, lam: float | None,
+          damping: float | None) -> tuple[float, float, float, float]:
+    """``(J, K_v, lam, B)`` of a description, or of the arguments (validated once, here)."""
+    if isinstance(inertia, LoopDescription):
+        loop = as_loop("error_loop", inertia, kv=kv, lam=lam, damping=damping)
+    else:
+        loop = LoopDescription(owner="error_loop", inertia=inertia, kv=kv, lam=lam,
+                               damping=0.0 if damping is None else damping)
+    return (loop.need("inertia"), loop.need("kv"), loop.need("lam"), loop.damping)
 
 
-def error_loop_system(inertia: float, kv: float, lam: float, *, damping: float = 0.0) -> Any:
-    """The error loop as a :class:`control.StateSpace` system.
-
-    States ``e`` (rad) and ``r`` (rad/s); input ``w`` (N m: reconstruction error plus
-    disturbance plus ``W~^T phi``); outputs ``e`` (rad), ``r`` (rad/s), ``edot`` (rad/s).
-
-    Parameters
-    ----------
-    inertia : float
-        ``J`` in kg m^2.
-    kv : float
-        ``K_v`` in N m s/rad.
-    lam : float
-        ``lambda`` in 1/s.
-    damping : float
-        ``B`` in N m s/rad.
-
-    Returns
-    -------
-    control.StateSpace
-    """
+def _system(J: float, kv: float, lam: float, B: float) -> Any:
     import control as ct
 
-    J, kv, lam, B = _pos("inertia", inertia), _pos("kv", kv), _pos("lam", lam), _pos(
-        "damping", damping, False)
     A = np.array([[-lam, 1.0], [0.0, -(kv + B) / J]])
     Bm = np.array([[0.0], [1.0 / J]])
     C = np.array([[1.0, 0.0], [0.0, 1.0], [-lam, 1.0]])
@@ -72,8 +51,45 @@ def error_loop_system(inertia: float, kv: float, lam: float, *, damping: float =
                  name="error_loop")
 
 
-def l1_norms_closed_form(inertia: float, kv: float, lam: float, *,
-                         damping: float = 0.0) -> dict[str, float]:
+def _l1(J: float, kv: float, lam: float, B: float) -> dict[str, float]:
+    a = kv + B
+    p1, p2 = a / J, lam
+    if abs(p1 - p2) <= 1e-9 * max(p1, p2):
+        l1_edot = 2.0 / (math.e * J * p1)
+    else:
+        ts = math.log(p1 / p2) / (p1 - p2)
+        l1_edot = 2.0 * (math.exp(-p2 * ts) - math.exp(-p1 * ts)) / (J * (p1 - p2))
+    return {"e": 1.0 / (a * lam), "r": 1.0 / a, "edot": l1_edot}
+
+
+def error_loop_system(inertia: float | LoopDescription, kv: float | None = None,
+                      lam: float | None = None, *, damping: float | None = None) -> Any:
+    """The error loop as a :class:`control.StateSpace` system.
+
+    States ``e`` (rad) and ``r`` (rad/s); input ``w`` (N m: reconstruction error plus
+    disturbance plus ``W~^T phi``); outputs ``e`` (rad), ``r`` (rad/s), ``edot`` (rad/s).
+
+    Parameters
+    ----------
+    inertia : float or LoopDescription
+        ``J`` in kg m^2, or the whole loop (then no other argument).
+    kv : float
+        ``K_v`` in N m s/rad.
+    lam : float
+        ``lambda`` in 1/s.
+    damping : float, optional
+        ``B`` in N m s/rad (default 0).
+
+    Returns
+    -------
+    control.StateSpace
+    """
+    return _system(*_loop(inertia, kv, lam, damping))
+
+
+def l1_norms_closed_form(inertia: float | LoopDescription, kv: float | None = None,
+                         lam: float | None = None, *,
+                         damping: float | None = None) -> dict[str, float]:
     """Closed-form L1 norms of the impulse responses from ``w`` to ``e``, ``r`` and ``e'``.
 
     With ``p1 = (K_v + B) / J`` and ``p2 = lam``: the responses to ``e`` and ``r`` are
@@ -85,14 +101,14 @@ def l1_norms_closed_form(inertia: float, kv: float, lam: float, *,
 
     Parameters
     ----------
-    inertia : float
-        ``J`` in kg m^2.
+    inertia : float or LoopDescription
+        ``J`` in kg m^2, or the whole loop (then no other argument).
     kv : float
         PD gain ``K_v`` in N m s/rad.
     lam : float
         ``lambda`` in 1/s.
-    damping : float
-        Plant damping ``B`` in N m s/rad (``>= 0``).
+    damping : float, optional
+        Plant damping ``B`` in N m s/rad (``>= 0``, default 0).
 
     Returns
     -------
@@ -100,16 +116,7 @@ def l1_norms_closed_form(inertia: float, kv: float, lam: float, *,
         ``{"e": ..., "r": ..., "edot": ...}``: gains in rad/(N m) for ``e`` and
         rad/(N m s) for ``r`` and ``e'`` (multiply by a bound on ``|w|`` in N m).
     """
-    J, kv, lam, B = _pos("inertia", inertia), _pos("kv", kv), _pos("lam", lam), _pos(
-        "damping", damping, False)
-    a = kv + B
-    p1, p2 = a / J, lam
-    if abs(p1 - p2) <= 1e-9 * max(p1, p2):
-        l1_edot = 2.0 / (math.e * J * p1)
-    else:
-        ts = math.log(p1 / p2) / (p1 - p2)
-        l1_edot = 2.0 * (math.exp(-p2 * ts) - math.exp(-p1 * ts)) / (J * (p1 - p2))
-    return {"e": 1.0 / (a * lam), "r": 1.0 / a, "edot": l1_edot}
+    return _l1(*_loop(inertia, kv, lam, damping))
 
 
 @short_repr("inertia", "kv", "lam", "damping", "critically_damped", "verdict")
@@ -188,14 +195,16 @@ class ErrorLoop:
         }
 
 
-def error_loop(inertia: float, kv: float, lam: float, *, damping: float = 0.0,
+def error_loop(inertia: float | LoopDescription, kv: float | None = None,
+               lam: float | None = None, *, damping: float | None = None,
                n_per_tau: int = 60) -> ErrorLoop:
     """Analyse the linear error loop with python-control.
 
     Parameters
     ----------
     inertia, kv, lam, damping : float
-        ``J`` (kg m^2), ``K_v`` (N m s/rad), ``lambda`` (1/s), ``B`` (N m s/rad).
+        ``J`` (kg m^2), ``K_v`` (N m s/rad), ``lambda`` (1/s), ``B`` (N m s/rad, default
+        0); or ``inertia`` the whole :class:`LoopDescription` (then no other argument).
     n_per_tau : int
         Time steps per fastest time constant for the numerical L1 norms.
 
@@ -211,13 +220,13 @@ def error_loop(inertia: float, kv: float, lam: float, *, damping: float = 0.0,
     """
     import control as ct
 
-    sys_ = error_loop_system(inertia, kv, lam, damping=damping)
-    J, B = float(inertia), float(damping)
+    J, kv_, lam_, B = _loop(inertia, kv, lam, damping)
+    sys_ = _system(J, kv_, lam_, B)
     wn, zeta, poles = ct.damp(sys_, doprint=False)
     order = np.argsort(np.abs(poles))
     poles, wn, zeta = poles[order], wn[order], zeta[order]
-    a = float(kv) + B
-    p1, p2 = a / J, float(lam)
+    a = kv_ + B
+    p1, p2 = a / J, lam_
     wn2 = math.sqrt(p1 * p2)
     zeta2 = (p1 + p2) / (2 * wn2)
     critical = abs(p1 - p2) <= 1e-6 * max(p1, p2)
@@ -247,20 +256,20 @@ def error_loop(inertia: float, kv: float, lam: float, *, damping: float = 0.0,
         y2 = np.asarray(ct.initial_response(sys_, t2, x1).outputs).reshape(3, -1)
         for i, k in enumerate(("e", "r", "edot")):
             l1_num[k] += float(simpson(np.abs(y2[i]), x=t2))
-    l1_cf = l1_norms_closed_form(inertia, kv, lam, damping=damping)
+    l1_cf = _l1(J, kv_, lam_, B)
     if critical:
         verdict = (f"critically damped: repeated pole at {-p1:.6g} 1/s")
     else:
         kind = "overdamped" if zeta2 > 1 else "underdamped"
         verdict = (
-            f"K_v = {float(kv):.6g}, K_p = K_v lam = {float(kv) * p2:.6g} with J = {J:.6g} is "
+            f"K_v = {kv_:.6g}, K_p = K_v lam = {kv_ * p2:.6g} with J = {J:.6g} is "
             f"NOT critically damped: real poles at {poles[0].real:.6g} and {poles[1].real:.6g} 1/s "
             f"({kind}, second-order zeta = {zeta2:.3g}); each real pole has damping ratio 1, "
             f"critical damping needs a repeated pole, i.e. lam = (K_v + B)/J = {p1:.6g} 1/s"
             + (f" or K_v = J lam - B = {kv_crit:.6g} N m s/rad" if kv_crit > 0 else "")
         )
     return ErrorLoop(
-        inertia=J, kv=float(kv), lam=p2, damping=B,
+        inertia=J, kv=kv_, lam=p2, damping=B,
         poles=poles, damping_ratios=np.asarray(zeta, float),
         natural_frequencies=np.asarray(wn, float),
         zeta_second_order=zeta2, wn_second_order=wn2, critically_damped=bool(critical),

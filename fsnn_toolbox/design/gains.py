@@ -30,9 +30,11 @@ import numpy as np
 
 from .._repr import short_repr
 from ..errors import param_error
+from ..model.lr import DEFAULT_LEARNING_RATE_FRACTION
 from ._casadi import casadi, ipopt_options
-from .bounds import LAWS, ultimate_bounds
-from .sampled import _plant_zoh, sampled_adaptation_bound
+from .bounds import ultimate_bounds
+from .loop import LoopDescription, as_loop, checked
+from .sampled import _plant_zoh, sampled_bound
 
 __all__ = ["GainDesign", "design_gains"]
 
@@ -105,13 +107,14 @@ def _jury2(ca: Any, A: Any, rho: float) -> list[Any]:
 
 
 def design_gains(
+    loop: LoopDescription | None = None,
     *,
-    inertia: float,
-    eps_bound: float,
+    inertia: float | None = None,
+    eps_bound: float | None = None,
     e_max: float,
-    damping: float = 0.0,
-    disturbance_bound: float = 0.0,
-    law: str = "gradient",
+    damping: float | None = None,
+    disturbance_bound: float | None = None,
+    law: str | None = None,
     sigma: float | None = None,
     kappa: float | None = None,
     w_bound: float | None = None,
@@ -125,7 +128,7 @@ def design_gains(
     stick_band: float | None = None,
     sample_time: float | None = None,
     phi_norm_sq: float | None = None,
-    adaptation_fraction: float = 0.25,
+    adaptation_fraction: float = DEFAULT_LEARNING_RATE_FRACTION,
     rho_pd: float = 0.999,
     kv_bounds: tuple[float, float] = (1e-4, 1e4),
     lam_bounds: tuple[float, float] = (1e-2, 1e3),
@@ -135,10 +138,14 @@ def design_gains(
 
     Parameters
     ----------
+    loop : LoopDescription, optional
+        The loop (plant, law, ``eps_N``, ``b_d``, ``T``, ``||phi||^2``; its gains are not
+        used), instead of the keyword arguments ``inertia`` to ``w_max``, ``sample_time``
+        and ``phi_norm_sq``.
     inertia : float
         ``J`` in kg m^2.
     eps_bound, disturbance_bound : float
-        ``eps_N`` and ``b_d`` in N m.
+        ``eps_N`` and ``b_d`` in N m (``b_d`` default 0).
     e_max : float
         Tracking spec on ``|e|`` in rad.
     damping : float
@@ -174,35 +181,27 @@ def design_gains(
     GainDesign
     """
     owner = "design_gains"
-    if law not in LAWS:
-        raise param_error(owner, "law", f"one of {LAWS}", law)
-    for name, v in (("inertia", inertia), ("e_max", e_max)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise param_error(owner, name, "a finite float > 0", v)
-    if sample_time is not None and (phi_norm_sq is None or not phi_norm_sq > 0):
-        raise param_error(owner, "phi_norm_sq", "a float > 0 when sample_time is given",
-                          phi_norm_sq)
+    loop = as_loop(owner, loop, inertia=inertia, eps_bound=eps_bound, damping=damping,
+                   disturbance_bound=disturbance_bound, law=law, sigma=sigma, kappa=kappa,
+                   w_bound=w_bound, w_max=w_max, sample_time=sample_time,
+                   phi_norm_sq=phi_norm_sq)
+    J, B = loop.need("inertia", owner), loop.damping
+    e_max = checked(owner, "e_max", e_max)
+    if loop.sample_time is not None and loop.phi_norm_sq is None:
+        raise param_error(owner, "phi_norm_sq", "a float > 0 when sample_time is given", None)
     if not 0 < adaptation_fraction <= 1:
         raise param_error(owner, "adaptation_fraction", "a float in (0, 1]", adaptation_fraction)
-    # validate the law's parameters once through ultimate_bounds
-    ultimate_bounds(law, kv=1.0, lam=1.0, eps_bound=eps_bound,
-                    disturbance_bound=disturbance_bound, damping=damping, sigma=sigma,
-                    kappa=kappa, w_bound=w_bound, w_max=w_max)
+    # the law's own parameters are checked as the bounds check them (at unit gains)
+    ultimate_bounds(loop.replace(kv=1.0, lam=1.0, owner=owner))
+    kind = loop.kind
+    sample_time, phi_norm_sq = loop.sample_time, loop.phi_norm_sq
     ca = casadi()
-    J, B = float(inertia), float(damping)
-    b = float(eps_bound) + float(disturbance_bound)
+    b = loop.need("eps_bound", owner) + loop.disturbance_bound
     x = ca.SX.sym("x", 3)
     kv, lam, F = ca.exp(x[0]), ca.exp(x[1]), ca.exp(x[2])
     a = kv + B
-    if law == "sigma":
-        wb = float(w_bound or 0.0)
-        peak = b * b / (4 * a) + float(sigma or 0.0) * wb * wb / 4
-        r_rad = b / (2 * a) + ca.sqrt(peak / a)
-    elif law == "emod":
-        wb = float(w_bound or 0.0)
-        r_rad = (b + float(kappa or 0.0) * wb * wb / 4) / a
-    else:
-        r_rad = b / a
+    r_rad = kind.r_radius(a, b, sigma=loop.sigma or 0.0, kappa=loop.kappa or 0.0,
+                          w_bound=loop.w_bound or 0.0, sqrt=ca.sqrt)
     names: list[str] = []
     gexpr: list[Any] = []     # each g >= 0 when met, normalised
     values: list[tuple[Any, float]] = []  # (value expr, limit) for the report
@@ -312,8 +311,7 @@ def design_gains(
     active = list(dict.fromkeys(active))
     feasible = bool(np.all(gvals[: len(names)] >= -1e-7) and np.all(gvals[len(names):] > 0))
     if sample_time is not None:
-        sb = sampled_adaptation_bound(float(phi_norm_sq), inertia=J, kv=kv_v,  # type: ignore[arg-type]
-                                      lam=lam_v, sample_time=float(sample_time), damping=B)
+        sb = sampled_bound(loop.replace(kv=kv_v, lam=lam_v), float(phi_norm_sq))  # type: ignore[arg-type]
         f_max = sb.adaptation_gain_max
         f_out, eta = f_v, f_v * float(sample_time)
     else:

@@ -30,26 +30,17 @@ from typing import Any
 import numpy as np
 
 from .._repr import short_repr
-from ..errors import param_error
+from ..model.lr import delta_rule_bound
+from .loop import LoopDescription, as_loop, checked
 
 __all__ = ["SampledBound", "sampled_loop_matrix", "sampled_spectral_radius",
-           "sampled_adaptation_bound"]
-
-
-def _pos(owner: str, name: str, v: Any, strict: bool = True) -> float:
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        raise param_error(owner, name, "a float", v) from None
-    if not math.isfinite(x) or (x <= 0 if strict else x < 0):
-        raise param_error(owner, name, "a finite float " + ("> 0" if strict else ">= 0"), v)
-    return x
+           "sampled_adaptation_bound", "sampled_bound"]
 
 
 def _phi_norm_sq(owner: str, basis_or_phi_norm_sq: Any) -> float:
     if hasattr(basis_or_phi_norm_sq, "sup_phi_norm_sq"):
         return float(basis_or_phi_norm_sq.sup_phi_norm_sq)
-    return _pos(owner, "basis_or_phi_norm_sq", basis_or_phi_norm_sq)
+    return checked(owner, "basis_or_phi_norm_sq", basis_or_phi_norm_sq)
 
 
 def _plant_zoh(inertia: float, damping: float, T: float) -> tuple[np.ndarray, np.ndarray]:
@@ -63,35 +54,41 @@ def _plant_zoh(inertia: float, damping: float, T: float) -> tuple[np.ndarray, np
     return E[:2, :2], E[:2, 2:3]
 
 
-def sampled_loop_matrix(adaptation_gain: float, *, inertia: float, kv: float, lam: float,
-                        sample_time: float, phi_norm_sq: float,
-                        damping: float = 0.0) -> np.ndarray:
+def sampled_loop_matrix(adaptation_gain: float, loop: LoopDescription | None = None, *,
+                        inertia: float | None = None, kv: float | None = None,
+                        lam: float | None = None, sample_time: float | None = None,
+                        phi_norm_sq: float | None = None,
+                        damping: float | None = None) -> np.ndarray:
     """The 3 x 3 matrix of the linearised sampled loop on ``(e, e', s)``.
 
     Parameters
     ----------
     adaptation_gain : float
         ``F`` in N m (per rad); the per-sample learning rate is ``eta = F T`` (N m s).
+    loop : LoopDescription, optional
+        The loop (its ``J``, ``K_v``, ``lambda``, ``T``, ``B``; ``||phi||^2`` may still be
+        given here), instead of the keyword arguments.
     inertia, kv, lam, damping : float
-        ``J`` (kg m^2), ``K_v`` (N m s/rad), ``lambda`` (1/s), ``B`` (N m s/rad).
+        ``J`` (kg m^2), ``K_v`` (N m s/rad), ``lambda`` (1/s), ``B`` (N m s/rad, default 0).
     sample_time : float
         ``T`` in s.
     phi_norm_sq : float
-        ``||phi||^2`` (dimensionless).
+        ``||phi||^2`` (dimensionless, >= 0).
 
     Returns
     -------
     ndarray, shape (3, 3)
     """
     owner = "sampled_loop_matrix"
-    J = _pos(owner, "inertia", inertia)
-    kv = _pos(owner, "kv", kv)
-    lam = _pos(owner, "lam", lam)
-    T = _pos(owner, "sample_time", sample_time)
-    P = _pos(owner, "phi_norm_sq", phi_norm_sq, strict=False)
-    B = _pos(owner, "damping", damping, strict=False)
-    F = _pos(owner, "adaptation_gain", adaptation_gain, strict=False)
-    return _assemble(F * T * P, _plant_zoh(J, B, T), kv=kv, lam=lam, inertia=J, damping=B)
+    if loop is not None and phi_norm_sq is None:
+        phi_norm_sq = loop.phi_norm_sq
+    loop = as_loop(owner, loop, inertia=inertia, kv=kv, lam=lam, sample_time=sample_time,
+                   damping=damping)
+    J, kv_, lam_ = loop.need("inertia", owner), loop.need("kv", owner), loop.need("lam", owner)
+    T, B = loop.need("sample_time", owner), loop.damping
+    P = checked(owner, "phi_norm_sq", phi_norm_sq, strict=False)
+    F = checked(owner, "adaptation_gain", adaptation_gain, strict=False)
+    return _assemble(F * T * P, _plant_zoh(J, B, T), kv=kv_, lam=lam_, inertia=J, damping=B)
 
 
 def _assemble(eta_p: float, zoh: tuple[np.ndarray, np.ndarray], *, kv: float, lam: float,
@@ -115,8 +112,8 @@ def sampled_spectral_radius(adaptation_gain: float, **kwargs: Any) -> float:
     adaptation_gain : float
         ``F`` in N m.
     **kwargs
-        The keyword arguments of :func:`sampled_loop_matrix` (``inertia``, ``kv``, ``lam``,
-        ``sample_time``, ``phi_norm_sq``, ``damping``).
+        The other arguments of :func:`sampled_loop_matrix` (``loop`` or ``inertia``,
+        ``kv``, ``lam``, ``sample_time``, ``phi_norm_sq``, ``damping``).
 
     Returns
     -------
@@ -191,15 +188,18 @@ class SampledBound:
         return asdict(self)
 
 
-def sampled_adaptation_bound(basis_or_phi_norm_sq: Any, *, inertia: float, kv: float,
-                             lam: float, sample_time: float,
-                             damping: float = 0.0) -> SampledBound:
+def sampled_adaptation_bound(basis_or_phi_norm_sq: Any, *, inertia: float | None = None,
+                             kv: float | None = None, lam: float | None = None,
+                             sample_time: float | None = None,
+                             damping: float | None = None) -> SampledBound:
     """Largest adaptation gain ``F`` (and ``eta = F T``) for a stable sampled loop.
 
     Parameters
     ----------
-    basis_or_phi_norm_sq : FourierBasis or float
-        The network's basis (its ``sup_phi_norm_sq`` is used) or ``||phi||^2`` itself.
+    basis_or_phi_norm_sq : FourierBasis, float or LoopDescription
+        The network's basis (its ``sup_phi_norm_sq`` is used), ``||phi||^2`` itself, or the
+        whole loop (its ``phi_norm_sq``, ``J``, ``K_v``, ``lambda``, ``T``, ``B``; then no
+        other argument).
     inertia : float
         ``J`` in kg m^2.
     kv : float
@@ -208,8 +208,8 @@ def sampled_adaptation_bound(basis_or_phi_norm_sq: Any, *, inertia: float, kv: f
         ``lambda`` in 1/s.
     sample_time : float
         ``T`` in s.
-    damping : float
-        ``B`` in N m s/rad.
+    damping : float, optional
+        ``B`` in N m s/rad (default 0).
 
     Returns
     -------
@@ -222,14 +222,37 @@ def sampled_adaptation_bound(basis_or_phi_norm_sq: Any, *, inertia: float, kv: f
     (False, 0.0)
     """
     owner = "sampled_adaptation_bound"
-    P = _phi_norm_sq(owner, basis_or_phi_norm_sq)
-    J = _pos(owner, "inertia", inertia)
-    kv = _pos(owner, "kv", kv)
-    lam = _pos(owner, "lam", lam)
-    T = _pos(owner, "sample_time", sample_time)
-    B = _pos(owner, "damping", damping, strict=False)
-    kw = dict(inertia=J, kv=kv, lam=lam, sample_time=T, phi_norm_sq=P, damping=B)
-    A0 = sampled_loop_matrix(0.0, **kw)[:2, :2]
+    if isinstance(basis_or_phi_norm_sq, LoopDescription):
+        loop = as_loop(owner, basis_or_phi_norm_sq, inertia=inertia, kv=kv, lam=lam,
+                       sample_time=sample_time, damping=damping)
+        P = loop.need("phi_norm_sq", owner)
+    else:
+        P = _phi_norm_sq(owner, basis_or_phi_norm_sq)
+        loop = as_loop(owner, None, inertia=inertia, kv=kv, lam=lam, sample_time=sample_time,
+                       damping=damping)
+    return sampled_bound(loop, P)
+
+
+def sampled_bound(loop: LoopDescription, phi_norm_sq: float) -> SampledBound:
+    """:func:`sampled_adaptation_bound` of a validated loop at ``||phi||^2 = phi_norm_sq``.
+
+    Parameters
+    ----------
+    loop : LoopDescription
+        Its ``J``, ``K_v``, ``lambda``, ``T`` and ``B`` are used.
+    phi_norm_sq : float
+        ``||phi||^2`` (> 0, not checked again).
+
+    Returns
+    -------
+    SampledBound
+    """
+    owner = "sampled_adaptation_bound"
+    P = phi_norm_sq
+    J, kv, lam = loop.need("inertia", owner), loop.need("kv", owner), loop.need("lam", owner)
+    T, B = loop.need("sample_time", owner), loop.damping
+    A0 = _assemble(0.0 * T * P, _plant_zoh(J, B, T), kv=kv, lam=lam, inertia=J,
+                   damping=B)[:2, :2]
     rho_pd = float(np.max(np.abs(np.linalg.eigvals(A0))))
     pd_stable = rho_pd < 1.0
     f_max = 0.0
@@ -261,7 +284,7 @@ def sampled_adaptation_bound(basis_or_phi_norm_sq: Any, *, inertia: float, kv: f
                     break
             f_max = lo
     eta_max = f_max * T
-    delta = 2.0 / P
+    delta = delta_rule_bound(P)
     return SampledBound(
         sample_time=T, inertia=J, kv=kv, lam=lam, damping=B, phi_norm_sq=P,
         pd_spectral_radius=rho_pd, pd_stable=pd_stable, pd_condition=(kv + J * lam) * T / J,

@@ -31,7 +31,36 @@ from ..errors import ParameterError
 from .basis import FourierBasis
 from .lstsq import NormalEquations
 
-__all__ = ["LearningRateBounds", "learning_rate_bounds", "sup_feature_norm_sq"]
+__all__ = ["LearningRateBounds", "learning_rate_bounds", "sup_feature_norm_sq",
+           "DEFAULT_LEARNING_RATE_FRACTION", "delta_rule_bound"]
+
+#: the paper's learning rate: 25 % of the maximum permissible one (``fsnn lr --fraction``,
+#: the delta rule's and the online law's ``learning_rate_fraction``, the gain design's
+#: ``adaptation_fraction``)
+DEFAULT_LEARNING_RATE_FRACTION = 0.25
+
+
+def delta_rule_bound(sup_phi_norm_sq: float) -> float:
+    """``eta_max_sample = 2 / sup ||phi||^2``, the per-sample stability bound of the delta rule.
+
+    One update ``w += eta e phi`` scales that sample's error by ``1 - eta ||phi||^2``, whose
+    magnitude is below 1 for every sample iff ``eta`` is below this.
+
+    Parameters
+    ----------
+    sup_phi_norm_sq : float
+        ``sup ||phi||^2`` over the inputs (structural for a Fourier basis), > 0.
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> delta_rule_bound(5.0)
+    0.4
+    """
+    return 2.0 / sup_phi_norm_sq
 
 
 @short_repr("n_neurons", "sup_phi_norm_sq", "eta_max_sample", "eta_max_mean", "eta_max_trace")
@@ -84,7 +113,7 @@ class LearningRateBounds:
             return None
         return 1.0 / (learning_rate * self.lambda_min) if self.lambda_min > 0 else math.inf
 
-    def to_dict(self, fraction: float = 0.25) -> dict[str, object]:
+    def to_dict(self, fraction: float = DEFAULT_LEARNING_RATE_FRACTION) -> dict[str, object]:
         """JSON-ready dict, with the learning rate at ``fraction`` of ``eta_max_sample``.
 
         Parameters
@@ -162,7 +191,7 @@ def learning_rate_bounds(
         "n_neurons": basis.n_neurons + n_lin,
         "phi_norm_sq": basis.phi_norm_sq,
         "sup_phi_norm_sq": sup,
-        "eta_max_sample": 2.0 / sup,
+        "eta_max_sample": delta_rule_bound(sup),
     }
     if X is None:
         return LearningRateBounds(**common)  # type: ignore[arg-type]

@@ -4,6 +4,16 @@ learning gain given absolutely or as a fraction of the maximum permissible one.
 ``W' = F (phi(x) r - sigma W - kappa |r| W)``, with no adaptation while ``|r| < d0``
 (dead zone) and ``W`` projected onto ``||W|| <= w_max``.
 
+The weight-law concept
+----------------------
+:data:`WEIGHT_LAWS` is the one list of the named laws (``gradient``, ``sigma``, ``emod``,
+``projection``, ``deadzone``): each :class:`LawKind` knows its name, the
+:class:`WeightLaw` parameter that switches it on, the design parameters its bound needs,
+its Lyapunov ultimate bound (the radii on ``|r|`` and ``||W~||``, the ``K_v`` a radius
+needs, the term the modification adds to ``L'``) and its ``eta_max``.  The design stage,
+the C exporter, the sweep, the CLI's ``--law`` choices and the recipes take the names and
+the formulas from here.  The derivations are in ``docs/notes_design.md``.
+
 The maximum permissible learning gain
 -------------------------------------
 The per-sample delta-rule bound is ``eta_max = 2 / sup ||phi||^2`` (structural for a
@@ -25,15 +35,238 @@ Fourier basis).  An adaptation gain ``F`` is compared with it through a learning
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from .._repr import short_repr
 from ..errors import ConfigError, param_error
+from ..model.lr import delta_rule_bound
 
-__all__ = ["WeightLaw", "LearningGain", "LEARNING_MAPS"]
+__all__ = ["WeightLaw", "LearningGain", "LEARNING_MAPS", "LawKind", "WEIGHT_LAWS", "LAW_NAMES",
+           "law_kind"]
 
 LEARNING_MAPS = ("per_sample", "closed_loop")
+
+
+class LawKind:
+    """One named weight law: its parameters, its Lyapunov ultimate bound and its ``eta_max``.
+
+    ``a = K_v + B`` is the effective gain and ``b = eps_N + b_d`` the torque-error bound of
+    ``J r' = -a r + W~^T phi + eps + d``; the law parameters are ``sigma`` (1/s), ``kappa``
+    (s/rad), ``w_bound`` (``W_B``, N m), ``w_max`` (``M``, N m) and ``dead_zone`` (rad/s),
+    already validated by the caller.  The base class is the gradient law (paper eq. 28).
+
+    Attributes
+    ----------
+    name : str
+        The law's name (CLI ``--law``, recipe ``law``, C export ``--online-law``).
+    parameter : str or None
+        The :class:`WeightLaw` field that switches the law on (None: plain eq. 28).
+    radius_parameters : tuple of str
+        Design parameters the radius on ``|r|`` needs (and the ``K_v`` for a radius).
+    parameters : tuple of str
+        Design parameters the whole bound needs (projection: ``w_max``, whose ``w_bound``
+        defaults to it).
+    uses_weight_bound : bool
+        Whether ``W_B = ||W||`` enters the bound or the certificate.
+    bounds_weights : bool
+        Whether ``L' < 0`` for large ``||W~||`` (sigma, e-mod): a second piece to certify.
+    projects : bool
+        Whether the law projects ``W^`` onto ``||W^|| <= M`` (an active-set term in ``L'``).
+    has_dead_zone : bool
+        Whether the law stops adapting inside a dead zone (its width is checked).
+    guarantee, source : str
+        What the bound guarantees and where the formula comes from.
+    """
+
+    name = "gradient"
+    parameter: str | None = None
+    radius_parameters: tuple[str, ...] = ()
+    parameters: tuple[str, ...] = ()
+    uses_weight_bound = False
+    bounds_weights = False
+    projects = False
+    has_dead_zone = False
+    guarantee = "mean-square"
+    source = "paper eq. 39; Ioannou & Sun 1996 ch. 8 (mean-square bound, parameter drift)"
+
+    def __repr__(self) -> str:
+        return f"LawKind({self.name!r})"
+
+    def peak(self, a: float, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
+             w_bound: float = 0.0) -> float:
+        """``max L'`` over the set where it can be positive (W)."""
+        return b * b / (4 * a)
+
+    def r_radius(self, a: Any, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
+                 w_bound: float = 0.0, sqrt: Callable[[Any], Any] = math.sqrt) -> Any:
+        """The radius on ``|r|`` (rad/s) outside which ``L' < 0`` (the needed dead zone for
+        the dead-zone law); ``a`` may be a CasADi expression with ``sqrt=casadi.sqrt``."""
+        return b / a
+
+    def w_radius(self, a: float, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
+                 w_bound: float = 0.0, w_max: float = 0.0) -> float:
+        """The radius on ``||W~||`` (N m); ``inf`` when the law gives no a-priori bound."""
+        return math.inf
+
+    def dead_zone_used(self, width_needed: float, dead_zone: float | None) -> float:
+        """The dead-zone width the law runs with (rad/s); NaN for a law without one."""
+        return math.nan
+
+    def claimed_r_radius(self, a: float, b: float, *, dead_zone: float | None = None,
+                         sigma: float = 0.0, kappa: float = 0.0, w_bound: float = 0.0) -> float:
+        """The ultimate bound on ``|r|`` (rad/s): :meth:`r_radius`, or the dead zone when
+        that is wider."""
+        return float(self.r_radius(a, b, sigma=sigma, kappa=kappa, w_bound=w_bound))
+
+    def gain_for_radius(self, b: float, R: float, *, sigma: float = 0.0, kappa: float = 0.0,
+                        w_bound: float = 0.0) -> float:
+        """The ``a = K_v + B`` whose ``r_radius`` equals ``R`` (N m s/rad)."""
+        return b / R
+
+    def lyapunov_term(self, r_abs: Any, wt_dot_wh: Any, *, sigma: float = 0.0,
+                      kappa: float = 0.0) -> Any:
+        """What the modification adds to ``L'`` at ``|r|`` and ``W~^T W^`` (None: nothing;
+        the projection's active-set term is the certificate's)."""
+        return None
+
+    def eta_max(self, sup_phi_norm_sq: float) -> float:
+        """The maximum permissible per-sample learning rate ``2 / sup ||phi||^2``.
+
+        Parameters
+        ----------
+        sup_phi_norm_sq : float
+            ``sup ||phi||^2`` of the basis.
+
+        Returns
+        -------
+        float
+        """
+        return delta_rule_bound(sup_phi_norm_sq)
+
+
+class _Sigma(LawKind):
+    name = "sigma"
+    parameter = "sigma"
+    radius_parameters = parameters = ("sigma", "w_bound")
+    uses_weight_bound = True
+    bounds_weights = True
+    guarantee = "uniformly ultimately bounded"
+    source = "Ioannou & Kokotovic 1984 (sigma-modification); Ioannou & Sun 1996 ch. 8"
+
+    def peak(self, a: float, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
+             w_bound: float = 0.0) -> float:
+        return b * b / (4 * a) + sigma * w_bound * w_bound / 4
+
+    def r_radius(self, a: Any, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
+                 w_bound: float = 0.0, sqrt: Callable[[Any], Any] = math.sqrt) -> Any:
+        return b / (2 * a) + sqrt(self.peak(a, b, sigma=sigma, w_bound=w_bound) / a)
+
+    def w_radius(self, a: float, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
+                 w_bound: float = 0.0, w_max: float = 0.0) -> float:
+        return w_bound / 2 + math.sqrt(self.peak(a, b, sigma=sigma, w_bound=w_bound) / sigma)
+
+    def gain_for_radius(self, b: float, R: float, *, sigma: float = 0.0, kappa: float = 0.0,
+                        w_bound: float = 0.0) -> float:
+        return b / R + sigma * w_bound * w_bound / (4 * R * R)
+
+    def lyapunov_term(self, r_abs: Any, wt_dot_wh: Any, *, sigma: float = 0.0,
+                      kappa: float = 0.0) -> Any:
+        return sigma * wt_dot_wh
+
+
+class _Emod(LawKind):
+    name = "emod"
+    parameter = "kappa"
+    radius_parameters = parameters = ("kappa", "w_bound")
+    uses_weight_bound = True
+    bounds_weights = True
+    guarantee = "uniformly ultimately bounded"
+    source = "Narendra & Annaswamy 1987 (e-mod); Lewis, Yesildirek & Liu 1996; Lewis et al. 1999"
+
+    def peak(self, a: float, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
+             w_bound: float = 0.0) -> float:
+        # max over the set of |r| (c - a|r| - kappa (w - W_B/2)^2), at w = W_B/2, |r| = c/(2a)
+        c = b + kappa * w_bound * w_bound / 4
+        return c * c / (4 * a)
+
+    def r_radius(self, a: Any, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
+                 w_bound: float = 0.0, sqrt: Callable[[Any], Any] = math.sqrt) -> Any:
+        return (b + kappa * w_bound * w_bound / 4) / a
+
+    def w_radius(self, a: float, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
+                 w_bound: float = 0.0, w_max: float = 0.0) -> float:
+        return w_bound / 2 + math.sqrt(w_bound * w_bound / 4 + b / kappa)
+
+    def gain_for_radius(self, b: float, R: float, *, sigma: float = 0.0, kappa: float = 0.0,
+                        w_bound: float = 0.0) -> float:
+        return (b + kappa * w_bound * w_bound / 4) / R
+
+    def lyapunov_term(self, r_abs: Any, wt_dot_wh: Any, *, sigma: float = 0.0,
+                      kappa: float = 0.0) -> Any:
+        return kappa * r_abs * wt_dot_wh
+
+
+class _Projection(LawKind):
+    name = "projection"
+    parameter = "w_max"
+    parameters = ("w_max",)
+    uses_weight_bound = True
+    projects = True
+    guarantee = "uniformly ultimately bounded"
+    source = "Ioannou & Sun 1996 ch. 8 (parameter projection onto ||W^|| <= M)"
+
+    def w_radius(self, a: float, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
+                 w_bound: float = 0.0, w_max: float = 0.0) -> float:
+        return w_max + w_bound
+
+
+class _DeadZone(LawKind):
+    name = "deadzone"
+    parameter = "dead_zone"
+    has_dead_zone = True
+    guarantee = "bounded, r ultimately in the dead zone"
+    source = "Ioannou & Sun 1996 ch. 8 (dead zone); Lewis et al. 1999"
+
+    def dead_zone_used(self, width_needed: float, dead_zone: float | None) -> float:
+        return width_needed if dead_zone is None else dead_zone
+
+    def claimed_r_radius(self, a: float, b: float, *, dead_zone: float | None = None,
+                         sigma: float = 0.0, kappa: float = 0.0, w_bound: float = 0.0) -> float:
+        base = b / a
+        return max(self.dead_zone_used(base, dead_zone), base)
+
+
+#: the named weight laws, in their documented order: name -> :class:`LawKind`
+WEIGHT_LAWS: dict[str, LawKind] = {k.name: k for k in (LawKind(), _Sigma(), _Emod(), _Projection(),
+                                                       _DeadZone())}
+#: the law names (CLI ``--law`` and ``--online-law`` choices, recipe ``law``)
+LAW_NAMES: tuple[str, ...] = tuple(WEIGHT_LAWS)
+
+
+def law_kind(name: str, owner: str = "law_kind") -> LawKind:
+    """The :class:`LawKind` of a law name.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`LAW_NAMES`.
+    owner : str
+        The function named in the error message.
+
+    Returns
+    -------
+    LawKind
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name.
+    """
+    if not isinstance(name, str) or name not in WEIGHT_LAWS:
+        raise param_error(owner, "law", f"one of {LAW_NAMES}", name)
+    return WEIGHT_LAWS[name]
 
 
 @short_repr("adaptation_gain", "eta", "eta_max", "fraction")
@@ -133,6 +366,25 @@ class WeightLaw:
             raise param_error(o, "regressor_gains", "3 floats in [0, inf)", self.regressor_gains)
         object.__setattr__(self, "regressor_gains", g)
 
+    @property
+    def kinds(self) -> list[str]:
+        """Names of the robust modifications switched on, in :data:`LAW_NAMES` order
+        (``["gradient"]`` when none is)."""
+        kinds = [k for k, law in WEIGHT_LAWS.items()
+                 if law.parameter is not None and getattr(self, law.parameter) > 0]
+        return kinds or ["gradient"]
+
+    @property
+    def bound_law(self) -> str:
+        """The law whose ultimate bound applies to this parameter set: projection, else
+        sigma, else e-mod, else dead zone, else gradient (the first modification switched
+        on in that order)."""
+        for name in ("projection", "sigma", "emod", "deadzone"):
+            par = WEIGHT_LAWS[name].parameter
+            if par is not None and getattr(self, par) > 0:
+                return name
+        return "gradient"
+
     def resolve(self, sup_phi_norm_sq: float, learning_period: float, kv_plus_b: float) -> LearningGain:
         """The gain ``F`` and the bound statement.
 
@@ -149,7 +401,7 @@ class WeightLaw:
         -------
         LearningGain
         """
-        eta_max = 2.0 / sup_phi_norm_sq
+        eta_max = delta_rule_bound(sup_phi_norm_sq)
         scale = learning_period if self.learning_map == "per_sample" else learning_period / kv_plus_b
         if self.learning_rate_fraction is not None:
             eta = self.learning_rate_fraction * eta_max
