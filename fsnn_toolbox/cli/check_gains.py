@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
+from .._lawtable import LAW_NAMES, LAW_PARAMETERS
 from ._common import finite_float
 
 HELP = "design-check K_v, lambda and the adaptation law: Lyapunov bounds, poles, sampled limit"
@@ -21,7 +22,6 @@ DESCRIPTION = (
 #: magnitudes accepted for every numeric option (SI units)
 _MIN_MAGNITUDE, _MAX_MAGNITUDE = 1e-9, 1e9
 _MAX_POLE_RATIO = 1e9
-_LAWS = ("gradient", "sigma", "emod", "projection", "deadzone")
 
 
 _float = finite_float  # every numeric option: a finite number
@@ -60,7 +60,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     s.add_argument("--disturbance-bound", type=_float, default=0.0, metavar="D",
                    help="b_d in N m (default 0)")
     s.add_argument("--e-max", type=_float, metavar="X", help="tracking spec on |e| in rad")
-    s.add_argument("--law", choices=_LAWS, default="gradient", help="weight law (default gradient)")
+    s.add_argument("--law", choices=LAW_NAMES, default="gradient", help="weight law (default gradient)")
     s.add_argument("--sigma", type=_float, metavar="S", help="sigma-modification gain, 1/s")
     s.add_argument("--kappa", type=_float, metavar="K", help="e-modification gain, s/rad")
     s.add_argument("--w-max", type=_float, metavar="W",
@@ -134,15 +134,16 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(f"the error loop's poles (K_v + B)/J = {p1:.3g} 1/s and lambda = {args.lam:.3g} 1/s "
                           f"are {ratio:.3g} times apart (more than {_MAX_POLE_RATIO:g}): too stiff to "
                           "analyse; check the units of --inertia, --kv and --lambda")
-    need = {"sigma": ("sigma", "--sigma"), "emod": ("kappa", "--kappa")}
-    if args.law in need:
-        attr, opt = need[args.law]
+    attr = LAW_PARAMETERS[args.law]
+    if attr in ("sigma", "kappa"):   # the laws whose bound needs W_B
+        opt = "--" + attr
         if getattr(args, attr) is None or not getattr(args, attr) > 0:
             raise ConfigError(f"--law {args.law} needs {opt} > 0")
         if args.w_max is None and not from_model:
             raise ConfigError(f"--law {args.law} needs --w-max (the bound W_B on the ideal "
                               "weights' norm) or --model")
-    if args.law == "projection" and (args.w_max is None or not args.w_max > 0):
+    projection = attr == "w_max"
+    if projection and (args.w_max is None or not args.w_max > 0):
         raise ConfigError("--law projection needs --w-max > 0 (the projection radius M)")
 
     from ..design import check_gains, eps_from_model
@@ -162,8 +163,8 @@ def run(args: argparse.Namespace) -> int:
         inertia=args.inertia, kv=args.kv, lam=args.lam, eps_bound=eps, damping=args.damping,
         disturbance_bound=args.disturbance_bound, e_max=args.e_max, law=args.law,
         sigma=args.sigma, kappa=args.kappa,
-        w_bound=None if args.law == "projection" or from_model else law_w,
-        w_max=law_w if args.law == "projection" else None,
+        w_bound=None if projection or from_model else law_w,
+        w_max=law_w if projection else None,
         dead_zone=args.dead_zone, adaptation_gain=args.adaptation_gain,
         sample_time=args.sample_time, phi_norm_sq=args.phi_norm_sq,
         torque_limit=args.torque_limit, reference_velocity_max=args.reference_velocity_max,
@@ -197,12 +198,12 @@ def run(args: argparse.Namespace) -> int:
             phi2 = None
         if args.sample_time is not None and phi2 is None:
             raise ConfigError("--design with --sample-time needs --phi-norm-sq or --model")
-        wb = result.eps.w_bound if from_model else (None if args.law == "projection" else law_w)
+        wb = result.eps.w_bound if from_model else (None if projection else law_w)
         des = design_gains(
             inertia=args.inertia, eps_bound=result.eps.eps_bound, e_max=args.e_max,
             damping=args.damping, disturbance_bound=args.disturbance_bound, law=args.law,
             sigma=args.sigma, kappa=args.kappa, w_bound=wb,
-            w_max=law_w if args.law == "projection" else None,
+            w_max=law_w if projection else None,
             torque_limit=args.torque_limit, reference_velocity_max=args.reference_velocity_max,
             reference_accel_max=args.reference_accel_max, friction_max=friction_max or 0.0,
             static_friction=args.static_friction, sample_time=args.sample_time,

@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from .._lawtable import LAW_NAMES
 from ._common import emit, finite_float
 
 HELP = "export a fitted FSNN (or a scenario's PD + FSNN law) as dependency-free C (.h/.c)"
@@ -19,7 +20,7 @@ DESCRIPTION = (
     "the system C compiler (-std=c99 -Wall -Wextra -Werror -O2) and compares it with Python."
 )
 
-_LAWS = ("gradient", "sigma", "emod", "projection", "deadzone")
+_LAWS = LAW_NAMES
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

@@ -228,7 +228,10 @@ def run(args: argparse.Namespace) -> int:
                              "that name; rename the column")
     if args.target in args.inputs or args.target in args.linear:
         raise ParameterError(f"--target {args.target!r} is also an --input or --linear regressor")
-    args.learning_rate_fraction = 0.25 if args.learning_rate_fraction is None else args.learning_rate_fraction
+    from ..model.lr import DEFAULT_LEARNING_RATE_FRACTION
+
+    if args.learning_rate_fraction is None:
+        args.learning_rate_fraction = DEFAULT_LEARNING_RATE_FRACTION
     args.epochs = 100 if args.epochs is None else args.epochs
     args.seed = 0 if args.seed is None else args.seed
     args.jump_kind = args.jump_kind or "sign"

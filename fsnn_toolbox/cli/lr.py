@@ -37,9 +37,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--fraction",
         type=finite_float,
-        default=0.25,
         metavar="X",
-        help="fraction of the maximum to report as the rate to use (default 0.25)",
+        help="fraction of the maximum to report as the rate to use (default: the paper's 25 %%)",
     )
     p.add_argument("--sample-time", type=finite_float, metavar="T", help="sample time of the online law (s)")
     p.add_argument("--inertia", type=finite_float, metavar="J", help="with --sample-time: plant inertia")
@@ -53,7 +52,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..errors import ParameterError
-    from ..model import FourierBasis, learning_rate_bounds
+    from ..model import DEFAULT_LEARNING_RATE_FRACTION, FourierBasis, learning_rate_bounds
 
     if args.inputs < 1:
         raise ParameterError(f"--inputs must be an int >= 1, got {args.inputs}")
@@ -61,6 +60,8 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--harmonics must be an int >= 1, got {args.harmonics}")
     if not 0 <= args.jump <= args.inputs:
         raise ParameterError(f"--jump must be in [0, {args.inputs}], got {args.jump}")
+    if args.fraction is None:
+        args.fraction = DEFAULT_LEARNING_RATE_FRACTION
     if not (args.fraction > 0):
         raise ParameterError(f"--fraction must be > 0, got {args.fraction}")
     for opt, v in (("--sample-time", args.sample_time), ("--inertia", args.inertia), ("--kv", args.kv),

@@ -7,9 +7,12 @@ compared:
   for PD with partial inverse dynamics and no network ``eps = F(v)``, so
   ``eps_N = max |F| = F_s``;
 * the *realised* one, from the torque error the filtered-error loop actually saw,
-  ``w(t) = friction - tau_fsnn - disturbance`` (``J r' = -(K_v + B) r + w``):
-  ``sup |r| <= sup |w| / (K_v + B)`` after the transient (comparison lemma).  This holds
-  for every law and every run, and tests the simulator and the bound formula together.
+  ``w(t) = friction - tau_fsnn - disturbance + (J - J_hat)(q_d'' + lam e') + (B -
+  B_hat)(q_d' + lam e)`` (``J r' = -(K_v + B) r + w``;
+  :func:`fsnn_toolbox.sim.rloop.torque_error`, the definition the sweep's
+  ``eps_realised`` uses too): ``sup |r| <= sup |w| / (K_v + B)`` after the transient
+  (comparison lemma).  This holds for every law and every run, and tests the simulator and
+  the bound formula together.
 """
 
 from __future__ import annotations
@@ -38,8 +41,8 @@ class SimulationCheck:
     sup_r, sup_e, sup_edot : float
         Simulated sups after ``t_from`` (rad/s, rad, rad/s).
     realised_eps : float
-        ``sup |friction - tau_fsnn - disturbance|`` over the window (started ``20 J / (K_v +
-        B)`` earlier), N m.
+        ``sup |w|`` of the r-loop's torque error :func:`~fsnn_toolbox.sim.rloop.torque_error`
+        over the window (started ``20 J / (K_v + B)`` earlier), N m.
     r_bound_realised : float
         ``realised_eps / (K_v + B)``, rad/s.
     r_bound : float
@@ -72,7 +75,8 @@ def crosscheck_simulation(result: Any, *, r_bound: float | None = None,
     Parameters
     ----------
     result : SimulationResult
-        A finished run (its scenario gives ``J``, ``B``, ``K_v``, ``lam``).
+        A finished run (its scenario gives ``J``, ``B``, ``K_v``, ``lam``) of a controller
+        with the filtered-error structure (:data:`~fsnn_toolbox.sim.rloop.MISMATCH_KINDS`).
     r_bound : float, optional
         An a-priori bound on ``|r|`` to check, rad/s.
     transient : float, optional
@@ -88,8 +92,13 @@ def crosscheck_simulation(result: Any, *, r_bound: float | None = None,
     -------
     SimulationCheck
     """
+    from ..sim.rloop import MISMATCH_KINDS, realised_torque_error
+
     owner = "crosscheck_simulation"
     sc = result.scenario
+    if sc.controller.kind not in MISMATCH_KINDS:
+        raise param_error(owner, "result", f"a run of a controller in {MISMATCH_KINDS}",
+                          sc.controller.kind)
     J, B = float(sc.plant.inertia), float(sc.plant.damping)
     kv, lam = float(sc.controller.kv), float(sc.controller.lam)
     a = kv + B
@@ -103,8 +112,7 @@ def crosscheck_simulation(result: Any, *, r_bound: float | None = None,
     t_from = min(t_from, 0.5 * float(t[-1]))
     m = t >= t_from
     m_eps = t >= t_from - 20 * tau_r
-    w = np.asarray(result["friction"]) - np.asarray(result["tau_fsnn"]) - np.asarray(
-        result["disturbance"])
+    w = realised_torque_error(result)
     eps_real = float(np.max(np.abs(w[m_eps])))
     sup_r = float(np.max(np.abs(result["r"][m])))
     rb_real = eps_real / a

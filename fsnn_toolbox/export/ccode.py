@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .._files import write_text_atomic
+from .._lawtable import LAW_PARAMETERS
 from .._repr import short_repr
 from .._version import __version__
 from ..errors import ConfigError, ModelFileError, ParameterError, param_error
@@ -46,13 +47,7 @@ __all__ = [
 ]
 
 #: online weight laws: name -> the WeightLaw parameter it needs (None: plain eq. 28)
-ONLINE_LAWS: dict[str, str | None] = {
-    "gradient": None,
-    "sigma": "sigma",
-    "emod": "kappa",
-    "projection": "w_max",
-    "deadzone": "dead_zone",
-}
+ONLINE_LAWS: dict[str, str | None] = dict(LAW_PARAMETERS)
 #: controller kinds that can be exported
 SUPPORTED_CONTROLLERS = ("pd", "inverse_dynamics", "pd_fsnn")
 

@@ -14,7 +14,12 @@ from sklearn.exceptions import NotFittedError
 from ..errors import ParameterError, param_error
 from .basis import FourierBasis
 from .delta import run_delta_rule
-from .lr import LearningRateBounds, learning_rate_bounds, sup_feature_norm_sq
+from .lr import (
+    DEFAULT_LEARNING_RATE_FRACTION,
+    LearningRateBounds,
+    learning_rate_bounds,
+    sup_feature_norm_sq,
+)
 from .lstsq import CHUNK_ROWS, LstsqInfo, NormalEquations
 
 __all__ = ["FSNNRegressor", "AUTO_MAX_NEURONS"]
@@ -194,7 +199,7 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
         method: str = "lstsq",
         ridge: float = 0.0,
         learning_rate: float | None = None,
-        learning_rate_fraction: float = 0.25,
+        learning_rate_fraction: float = DEFAULT_LEARNING_RATE_FRACTION,
         epochs: int = 100,
         shuffle: bool = True,
         random_state: int = 0,

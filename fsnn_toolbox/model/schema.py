@@ -28,6 +28,8 @@ from pydantic import (
     model_validator,
 )
 
+from .lr import DEFAULT_LEARNING_RATE_FRACTION
+
 __all__ = ["ModelDocument", "validate_model_document", "model_json_schema", "EXTRA_TOP_KEYS",
            "RESERVED_TARGET_NAMES"]
 
@@ -112,7 +114,7 @@ class EstimatorDoc(_Strict):
     method: Literal["lstsq", "delta"] = "lstsq"
     ridge: NonNegative = 0.0
     learning_rate: Positive | None = None
-    learning_rate_fraction: Positive = 0.25
+    learning_rate_fraction: Positive = DEFAULT_LEARNING_RATE_FRACTION
     epochs: Count = 100
     shuffle: StrictBool = True
     random_state: Count = 0

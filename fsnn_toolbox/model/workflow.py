@@ -16,7 +16,7 @@ from ..data import DERIVED_NAMES, Dataset, load_log, read_header
 from ..errors import DatasetError, ParameterError
 from .fsnn import FSNNRegressor
 from .identify import Identifiability, identifiability
-from .lr import LearningRateBounds
+from .lr import DEFAULT_LEARNING_RATE_FRACTION, LearningRateBounds
 from .metrics import FitMetrics, fit_metrics, residual_autocorrelation
 from .modelfile import SavedModel, load_model, model_to_dict
 
@@ -196,7 +196,7 @@ def fit_log(
     jump_kind: str = "sign",
     ridge: float = 0.0,
     learning_rate: float | None = None,
-    learning_rate_fraction: float = 0.25,
+    learning_rate_fraction: float = DEFAULT_LEARNING_RATE_FRACTION,
     epochs: int = 100,
     random_state: int = 0,
     **estimator_params: Any,

@@ -39,6 +39,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from .._lawtable import LAW_NAMES, LAW_PARAMETERS
 from .._repr import short_repr
 from ..errors import ConfigError, param_error
 from ..model.lr import delta_rule_bound
@@ -81,7 +82,6 @@ class LawKind:
     """
 
     name = "gradient"
-    parameter: str | None = None
     radius_parameters: tuple[str, ...] = ()
     parameters: tuple[str, ...] = ()
     uses_weight_bound = False
@@ -93,6 +93,11 @@ class LawKind:
 
     def __repr__(self) -> str:
         return f"LawKind({self.name!r})"
+
+    @property
+    def parameter(self) -> str | None:
+        """The :class:`WeightLaw` field that switches the law on (None: plain eq. 28)."""
+        return LAW_PARAMETERS[self.name]
 
     def peak(self, a: float, b: float, *, sigma: float = 0.0, kappa: float = 0.0,
              w_bound: float = 0.0) -> float:
@@ -148,7 +153,6 @@ class LawKind:
 
 class _Sigma(LawKind):
     name = "sigma"
-    parameter = "sigma"
     radius_parameters = parameters = ("sigma", "w_bound")
     uses_weight_bound = True
     bounds_weights = True
@@ -178,7 +182,6 @@ class _Sigma(LawKind):
 
 class _Emod(LawKind):
     name = "emod"
-    parameter = "kappa"
     radius_parameters = parameters = ("kappa", "w_bound")
     uses_weight_bound = True
     bounds_weights = True
@@ -210,7 +213,6 @@ class _Emod(LawKind):
 
 class _Projection(LawKind):
     name = "projection"
-    parameter = "w_max"
     parameters = ("w_max",)
     uses_weight_bound = True
     projects = True
@@ -224,7 +226,6 @@ class _Projection(LawKind):
 
 class _DeadZone(LawKind):
     name = "deadzone"
-    parameter = "dead_zone"
     has_dead_zone = True
     guarantee = "bounded, r ultimately in the dead zone"
     source = "Ioannou & Sun 1996 ch. 8 (dead zone); Lewis et al. 1999"
@@ -238,11 +239,16 @@ class _DeadZone(LawKind):
         return max(self.dead_zone_used(base, dead_zone), base)
 
 
-#: the named weight laws, in their documented order: name -> :class:`LawKind`
-WEIGHT_LAWS: dict[str, LawKind] = {k.name: k for k in (LawKind(), _Sigma(), _Emod(), _Projection(),
-                                                       _DeadZone())}
-#: the law names (CLI ``--law`` and ``--online-law`` choices, recipe ``law``)
-LAW_NAMES: tuple[str, ...] = tuple(WEIGHT_LAWS)
+def _registry(*kinds: LawKind) -> dict[str, LawKind]:
+    by_name = {k.name: k for k in kinds}
+    if sorted(by_name) != sorted(LAW_NAMES) or len(by_name) != len(kinds):
+        raise ImportError(f"weight laws {sorted(by_name)} do not match the names {LAW_NAMES}")
+    return {name: by_name[name] for name in LAW_NAMES}
+
+
+#: the named weight laws, in the order of :data:`LAW_NAMES` (CLI ``--law`` and
+#: ``--online-law`` choices, recipe ``law``): name -> :class:`LawKind`
+WEIGHT_LAWS: dict[str, LawKind] = _registry(LawKind(), _Sigma(), _Emod(), _Projection(), _DeadZone())
 
 
 def law_kind(name: str, owner: str = "law_kind") -> LawKind:

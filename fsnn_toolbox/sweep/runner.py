@@ -57,15 +57,7 @@ def _basis_args(basis: Any) -> tuple[Any, ...]:
 
 
 def _law_name(law: Any) -> str:
-    if law.w_max and law.w_max > 0:
-        return "projection"
-    if law.sigma and law.sigma > 0:
-        return "sigma"
-    if law.kappa and law.kappa > 0:
-        return "emod"
-    if law.dead_zone and law.dead_zone > 0:
-        return "deadzone"
-    return "gradient"
+    return str(law.bound_law)
 
 
 def _bound(spec: SweepSpec, sc: Any) -> tuple[float, float, float]:

@@ -17,7 +17,12 @@ __all__ = ["RobustnessSummary", "summarize", "spearman", "read_summary"]
 
 
 def spearman(x: np.ndarray, y: np.ndarray) -> float:
-    """Spearman rank correlation of ``x`` and ``y`` (average ranks for ties).
+    """Spearman rank correlation of ``x`` and ``y``: Pearson's r of their average ranks
+    (:func:`scipy.stats.rankdata`, ties get the mean of their ranks).
+
+    It equals :func:`scipy.stats.spearmanr` up to rounding (1e-15 relative); the moments
+    are taken in this order (population moments of the ranks) so that the summaries of
+    earlier sweeps stay bit for bit the same.
 
     Parameters
     ----------
@@ -29,13 +34,12 @@ def spearman(x: np.ndarray, y: np.ndarray) -> float:
     float
         In [-1, 1]; NaN when either is constant or fewer than 3 finite pairs remain.
     """
-    import pandas as pd
+    from scipy.stats import rankdata
 
     m = np.isfinite(x) & np.isfinite(y)
     if m.sum() < 3:
         return math.nan
-    rx = pd.Series(x[m]).rank().to_numpy()
-    ry = pd.Series(y[m]).rank().to_numpy()
+    rx, ry = rankdata(x[m]), rankdata(y[m])
     sx, sy = rx.std(), ry.std()
     if not (sx > 0 and sy > 0):
         return math.nan
