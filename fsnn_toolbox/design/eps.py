@@ -260,23 +260,18 @@ def eps_sup(friction: Callable[[np.ndarray], Any], basis: Any, weights: Any, *,
         raise param_error(owner, "n_starts/n_grid", "n_starts >= 1 and n_grid >= 3",
                           (n_starts, n_grid))
 
-    from ..model._kernels import phi_row
-
-    kargs = basis.kernel_args()
-    work = np.empty(max(basis.work_size, 1))
-    row = np.empty(basis.n_neurons)
-    xin = np.empty(1)
+    buf = np.empty((1, basis.n_neurons))
+    xin = np.empty((1, 1))
 
     def g(v: np.ndarray) -> np.ndarray:
         v = np.asarray(v, float).ravel()
         if v.size > 8:
             return np.asarray(basis.evaluate(v.reshape(-1, 1)) @ w).ravel()
-        # one point at a time (the NLP): the serial kernel, no thread start-up per call
+        # one point at a time (the NLP): one row (the basis' serial kernel), one buffer
         out = np.empty(v.size)
         for i, x in enumerate(v):
-            xin[0] = x
-            phi_row(xin, *kargs, work, row)
-            out[i] = float(row @ w)
+            xin[0, 0] = x
+            out[i] = float(basis.evaluate(xin, out=buf)[0] @ w)
         return out
 
     def f(v: np.ndarray) -> np.ndarray:

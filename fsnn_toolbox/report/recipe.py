@@ -54,7 +54,7 @@ BASELINE_MODELS = ("coulomb", "viscous", "stribeck", "tanh", "tanh_stribeck")
 _FORMS = ("product", "tensor")
 _METHODS = ("lstsq", "delta")
 _JUMP_KINDS = ("sign", "stribeck")
-from .._lawtable import LAW_NAMES as _LAWS  # noqa: E402, I001  (the one list of weight laws)
+_LAWS = ("gradient", "sigma", "emod", "projection", "deadzone")
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
 
 

@@ -385,7 +385,7 @@ def write_paper_study(study: PaperStudy, out_dir: str | Path) -> list[Path]:
         p = out / f"{res.name}.csv"
         write_log(res.to_frame(), p)
         paths.append(p)
-    from ..cli._common import to_jsonable
+    from .._json import to_jsonable
 
     p = out / "paper.json"
     write_text_atomic(p, json.dumps(to_jsonable(study.to_dict()), indent=2, allow_nan=False) + "\n")
