@@ -99,6 +99,7 @@ _API: dict[str, str] = {
     "compensator_nlsys": "sim",
     # design stage
     "check_gains": "design",
+    "LoopDescription": "design",
     "GainCheck": "design",
     "ultimate_bounds": "design",
     "UltimateBounds": "design",

@@ -21,7 +21,7 @@ from .certificate import Certificate, lyapunov_certificate
 from .eps import EpsBound
 from .errorloop import ErrorLoop, error_loop
 from .loop import LoopDescription, as_loop, checked
-from .sampled import SampledBound, sampled_bound
+from .sampled import SampledBound, _sampled_bound
 
 __all__ = ["Check", "GainCheck", "check_gains"]
 
@@ -372,7 +372,7 @@ def check_gains(
     sampled = None
     if T is not None:
         P = float(P0) if P0 else math.nan
-        sampled = sampled_bound(loop, P if math.isfinite(P) else 1.0)
+        sampled = _sampled_bound(loop, P if math.isfinite(P) else 1.0)
         if not math.isfinite(P):
             # without ||phi||^2 only the PD part is meaningful
             sampled = dataclasses.replace(sampled, phi_norm_sq=math.nan,

@@ -34,7 +34,7 @@ from ..model.lr import DEFAULT_LEARNING_RATE_FRACTION
 from ._casadi import casadi, ipopt_options
 from .bounds import ultimate_bounds
 from .loop import LoopDescription, as_loop, checked
-from .sampled import _plant_zoh, sampled_bound
+from .sampled import _plant_zoh, _sampled_bound
 
 __all__ = ["GainDesign", "design_gains"]
 
@@ -311,7 +311,7 @@ def design_gains(
     active = list(dict.fromkeys(active))
     feasible = bool(np.all(gvals[: len(names)] >= -1e-7) and np.all(gvals[len(names):] > 0))
     if sample_time is not None:
-        sb = sampled_bound(loop.replace(kv=kv_v, lam=lam_v), float(phi_norm_sq))  # type: ignore[arg-type]
+        sb = _sampled_bound(loop.replace(kv=kv_v, lam=lam_v), float(phi_norm_sq))  # type: ignore[arg-type]
         f_max = sb.adaptation_gain_max
         f_out, eta = f_v, f_v * float(sample_time)
     else:

@@ -34,7 +34,7 @@ from ..model.lr import delta_rule_bound
 from .loop import LoopDescription, as_loop, checked
 
 __all__ = ["SampledBound", "sampled_loop_matrix", "sampled_spectral_radius",
-           "sampled_adaptation_bound", "sampled_bound"]
+           "sampled_adaptation_bound"]
 
 
 def _phi_norm_sq(owner: str, basis_or_phi_norm_sq: Any) -> float:
@@ -230,23 +230,11 @@ def sampled_adaptation_bound(basis_or_phi_norm_sq: Any, *, inertia: float | None
         P = _phi_norm_sq(owner, basis_or_phi_norm_sq)
         loop = as_loop(owner, None, inertia=inertia, kv=kv, lam=lam, sample_time=sample_time,
                        damping=damping)
-    return sampled_bound(loop, P)
+    return _sampled_bound(loop, P)
 
 
-def sampled_bound(loop: LoopDescription, phi_norm_sq: float) -> SampledBound:
-    """:func:`sampled_adaptation_bound` of a validated loop at ``||phi||^2 = phi_norm_sq``.
-
-    Parameters
-    ----------
-    loop : LoopDescription
-        Its ``J``, ``K_v``, ``lambda``, ``T`` and ``B`` are used.
-    phi_norm_sq : float
-        ``||phi||^2`` (> 0, not checked again).
-
-    Returns
-    -------
-    SampledBound
-    """
+def _sampled_bound(loop: LoopDescription, phi_norm_sq: float) -> SampledBound:
+    # the bound of a validated loop at ||phi||^2 = phi_norm_sq (> 0, not checked again)
     owner = "sampled_adaptation_bound"
     P = phi_norm_sq
     J, kv, lam = loop.need("inertia", owner), loop.need("kv", owner), loop.need("lam", owner)

@@ -56,25 +56,18 @@ def _basis_args(basis: Any) -> tuple[Any, ...]:
     return (*basis.kernel_args(), basis.work_size)
 
 
-def _law_name(law: Any) -> str:
-    return str(law.bound_law)
-
-
 def _bound(spec: SweepSpec, sc: Any) -> tuple[float, float, float]:
     """``(r_bound, e_bound, slack scale)`` of one run's scenario (NaN when not computable)."""
-    from ..design import ultimate_bounds
+    from ..design import LoopDescription, ultimate_bounds
 
-    pl, c, law = sc.plant, sc.controller, sc.law
+    pl, c = sc.plant, sc.controller
     fr = pl.effective_friction
     brk = 0.0 if fr is None else float(fr.breakaway)
     eps = brk if spec.eps_bound == "breakaway" else float(spec.eps_bound)
     wb = None if not math.isfinite(spec.w_bound) else spec.w_bound
-    name = _law_name(law)
     try:
-        b = ultimate_bounds(name, kv=c.kv, lam=c.lam, eps_bound=eps,
-                            disturbance_bound=spec.disturbance_bound, damping=pl.damping,
-                            sigma=law.sigma or None, kappa=law.kappa or None, w_bound=wb,
-                            w_max=law.w_max or None, dead_zone=law.dead_zone or None)
+        b = ultimate_bounds(LoopDescription.from_scenario(
+            sc, eps_bound=eps, disturbance_bound=spec.disturbance_bound, w_bound=wb, owner="sweep"))
     except ParameterError:
         return math.nan, math.nan, math.nan
     a = c.kv + pl.damping
