@@ -21,6 +21,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numba.extending import register_jitable
 
 __all__ = ["MISMATCH_KINDS", "model_mismatch", "torque_error", "realised_torque_error"]
 
@@ -53,11 +54,13 @@ def model_mismatch(scenario: Any) -> tuple[float, float]:
     return math.nan, math.nan
 
 
+@register_jitable
 def torque_error(friction: Any, tau_fsnn: Any, disturbance: Any, e: Any, e_dot: Any,
                  qd_dot: Any, qd_ddot: Any, lam: float, dj: float, db: float) -> Any:
     """``w = F - tau_fsnn - d + dJ (q_d'' + lam e') + dB (q_d' + lam e)`` (N m).
 
-    Plain arithmetic, elementwise on arrays or on floats (and callable from numba).
+    Plain arithmetic, elementwise on arrays or on floats; a compiled kernel calls the same
+    function (``register_jitable``), so the kernel's figure and the Python value agree.
 
     Parameters
     ----------
