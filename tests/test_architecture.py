@@ -19,14 +19,9 @@ ROOT = Path(__file__).resolve().parents[1] / "fsnn_toolbox"
 RANK = {"data": 1, "model": 2, "sim": 3, "ident": 4, "design": 5, "export": 6, "sweep": 6,
         "report": 7, "cli": 8}
 
-#: violations another engineer's change removes (issue 16 part 1, kern16: the public
-#: kernel facade); each entry must still occur, so the list can only shrink
-KNOWN: set[tuple[str, str, str]] = {
-    ("private", "sim/_kernels.py", "fsnn_toolbox.model._kernels"),
-    ("private", "sweep/_kernels.py", "fsnn_toolbox.model._kernels"),
-    ("private", "sweep/_kernels.py", "fsnn_toolbox.sim._kernels"),
-    ("private", "sweep/runner.py", "fsnn_toolbox.sim._kernels"),
-}
+#: violations accepted for now, each ``(kind, file, target)``; every entry must still occur,
+#: so the list can only shrink (empty since kern16's public kernel facade, issue 16 part 1)
+KNOWN: set[tuple[str, str, str]] = set()
 
 
 def _module_name(path: Path, root: Path) -> list[str]:

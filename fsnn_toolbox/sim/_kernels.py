@@ -39,7 +39,9 @@ import numpy as np
 from .._jitcache import guard_cache
 from ..model import kernels as _model_kernels
 from . import layout as L
+from . import rloop as _rloop
 from .layout import N_ACC, N_SIGNALS, SIGNAL_NAMES, STATUS_TEXT
+from .rloop import torque_error
 
 # The one implementation of the basis (model stage), compiled here with inline="always" so
 # that the per-step call does not pay the array-argument reference counting of a call
@@ -917,8 +919,8 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
             if t >= fx[L.FX_T_EPS]:
                 # the torque error the r-loop sees: friction - FSNN - disturbance, and the
                 # partial inverse dynamics' mismatch (J - J_hat)(q_d'' + lam e') + (B - B_hat)(q_d' + lam e)
-                d = abs(fr - cl[L.CL_TAU_AD] - dist
-                        + fx[L.FX_DJ] * (rs[2] + lam * cl[L.CL_E_DOT]) + fx[L.FX_DB] * (rs[1] + lam * e))
+                d = abs(torque_error(fr, cl[L.CL_TAU_AD], dist, e, cl[L.CL_E_DOT], rs[1], rs[2], lam,
+                                     fx[L.FX_DJ], fx[L.FX_DB]))
                 if d > acc[L.ACC_EPS_REALISED]:
                     acc[L.ACC_EPS_REALISED] = d
         if wlog_every > 0 and step % wlog_every == 0 and iw < wlog.shape[0]:
@@ -1050,6 +1052,6 @@ def closed_loop_batch(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gain
         hunting_figures(acc[i], vtr, jb, log_every, tf[L.TF_H], tf[L.TF_LAST_START])
 
 
-# numba's cache does not see changes in other files: the basis (model stage) and the layout's
-# constants are compiled in (see fsnn_toolbox._jitcache)
-guard_cache(__name__, [_model_kernels, L])
+# numba's cache does not see changes in other files: the basis (model stage), the layout's
+# constants and the r-loop's torque error are compiled in (see fsnn_toolbox._jitcache)
+guard_cache(__name__, [_model_kernels, L, _rloop])

@@ -27,6 +27,7 @@ from . import layout as L
 from .convergence import Convergence, ConvergenceCriterion, criterion_for, weights_convergence
 from .friction import KIND_CODES
 from .laws import LearningGain
+from .rloop import model_mismatch
 from .scenario import Scenario
 from .timeresp import simulation_summary
 
@@ -378,21 +379,9 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     # the realised torque error is taken after the loop's slowest transient (20 J / (K_v + B))
     # before the last window; the mismatch of the partial inverse dynamics
     t_eps = float(tfv[L.TF_LAST_START]) - 20.0 * pl.inertia / max(ctrl.kv + pl.damping, 1e-300)
-    fx = np.array([t_eps, *_mismatch(int(ckind), pp, cp)])
+    fx = np.array([t_eps, *model_mismatch(sc)])
     return _Packed(pp, int(fkind), fp, int(rkind), rp, int(dkind), dp, int(ckind), cp, lawp, gains,
                    xsel, basis, tbv, tfv, x0, w0, learning, scheme, conv, pl.model_args(), fx)
-
-
-def _mismatch(ckind: int, pp: np.ndarray, cp: np.ndarray) -> tuple[float, float]:
-    """``(J - J_hat, B - B_hat)``: the inverse-dynamics part of the r-loop's torque error
-    (``J_hat = B_hat = 0`` for PD alone; none for exact compensation; NaN otherwise)."""
-    if ckind in (L.CK_INVERSE_DYNAMICS, L.CK_PD_FSNN):
-        return float(pp[L.PP_J] - cp[L.CP_J_HAT]), float(pp[L.PP_B] - cp[L.CP_B_HAT])
-    if ckind == L.CK_PD:
-        return float(pp[L.PP_J]), float(pp[L.PP_B])
-    if ckind == L.CK_EXACT:
-        return 0.0, 0.0
-    return math.nan, math.nan
 
 
 #: most weight values (samples x weights) the convergence test's weight log holds when the

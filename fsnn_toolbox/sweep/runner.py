@@ -48,18 +48,6 @@ def result_format() -> str:
     return "parquet"
 
 
-def _law_name(law: Any) -> str:
-    if law.w_max and law.w_max > 0:
-        return "projection"
-    if law.sigma and law.sigma > 0:
-        return "sigma"
-    if law.kappa and law.kappa > 0:
-        return "emod"
-    if law.dead_zone and law.dead_zone > 0:
-        return "deadzone"
-    return "gradient"
-
-
 def _bound(spec: SweepSpec, sc: Any) -> tuple[float, float, float]:
     """``(r_bound, e_bound, slack scale)`` of one run's scenario (NaN when not computable)."""
     from ..design import LoopDescription, ultimate_bounds
