@@ -22,6 +22,7 @@ from .._repr import short_repr
 from ..errors import ConfigError, ParameterError, SimulationError
 from ..model.basis import FourierBasis
 from ..model.kernels import basis_kernel_args
+from ..model.lr import delta_rule_bound
 from . import _kernels as K
 from . import layout as L
 from .convergence import Convergence, ConvergenceCriterion, criterion_for, weights_convergence
@@ -312,7 +313,7 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
         w0 = np.zeros(nw) if ctrl.initial_weights is None else np.array(ctrl.initial_weights, dtype=float)
         if ctrl.frozen:
             gains = np.zeros(nw)
-            learning = LearningGain(0.0, 0.0, 2.0 / basis.sup_phi_norm_sq, 0.0, float("nan"),
+            learning = LearningGain(0.0, 0.0, delta_rule_bound(basis.sup_phi_norm_sq), 0.0, float("nan"),
                                     "frozen: adaptation off, the FSNN is a fixed feed-forward with its "
                                     "initial weights")
         else:
