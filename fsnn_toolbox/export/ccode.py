@@ -377,7 +377,7 @@ def _resolve_law(law: Any, sup_phi_norm_sq: float, owner: str) -> dict[str, Any]
     lg = law.resolve(sup_phi_norm_sq, float(law.learning_period or 1.0), 1.0)
     bound = lg.bound_used
     if law.learning_period is None:
-        eta_max = 2.0 / sup_phi_norm_sq
+        eta_max = lg.eta_max
         bound = (f"eta_max_sample = 2 / sup||phi||^2 = 2 / {sup_phi_norm_sq:g} = {eta_max:.6g} "
                  f"(structural, per sample); one call is a delta-rule step with eta = F dt, so "
                  f"F = {lg.adaptation_gain:g} stays below it for dt < {eta_max / lg.adaptation_gain:.6g} s"
@@ -394,8 +394,7 @@ def _resolve_law(law: Any, sup_phi_norm_sq: float, owner: str) -> dict[str, Any]
 
 
 def _law_kinds(law: Any) -> list[str]:
-    kinds = [k for k, par in ONLINE_LAWS.items() if par is not None and getattr(law, par) > 0]
-    return kinds or ["gradient"]
+    return list(law.kinds)
 
 
 def weight_law_for(kind: str, **params: Any) -> Any:
