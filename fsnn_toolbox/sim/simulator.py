@@ -22,11 +22,13 @@ from .._repr import short_repr
 from ..errors import ConfigError, ParameterError, SimulationError
 from ..model.basis import FourierBasis
 from ..model.kernels import basis_kernel_args
+from ..model.lr import delta_rule_bound
 from . import _kernels as K
 from . import layout as L
 from .convergence import Convergence, ConvergenceCriterion, criterion_for, weights_convergence
 from .friction import KIND_CODES
 from .laws import LearningGain
+from .rloop import model_mismatch
 from .scenario import Scenario
 from .timeresp import simulation_summary
 
@@ -311,7 +313,7 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
         w0 = np.zeros(nw) if ctrl.initial_weights is None else np.array(ctrl.initial_weights, dtype=float)
         if ctrl.frozen:
             gains = np.zeros(nw)
-            learning = LearningGain(0.0, 0.0, 2.0 / basis.sup_phi_norm_sq, 0.0, float("nan"),
+            learning = LearningGain(0.0, 0.0, delta_rule_bound(basis.sup_phi_norm_sq), 0.0, float("nan"),
                                     "frozen: adaptation off, the FSNN is a fixed feed-forward with its "
                                     "initial weights")
         else:
@@ -378,21 +380,9 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     # the realised torque error is taken after the loop's slowest transient (20 J / (K_v + B))
     # before the last window; the mismatch of the partial inverse dynamics
     t_eps = float(tfv[L.TF_LAST_START]) - 20.0 * pl.inertia / max(ctrl.kv + pl.damping, 1e-300)
-    fx = np.array([t_eps, *_mismatch(int(ckind), pp, cp)])
+    fx = np.array([t_eps, *model_mismatch(sc)])
     return _Packed(pp, int(fkind), fp, int(rkind), rp, int(dkind), dp, int(ckind), cp, lawp, gains,
                    xsel, basis, tbv, tfv, x0, w0, learning, scheme, conv, pl.model_args(), fx)
-
-
-def _mismatch(ckind: int, pp: np.ndarray, cp: np.ndarray) -> tuple[float, float]:
-    """``(J - J_hat, B - B_hat)``: the inverse-dynamics part of the r-loop's torque error
-    (``J_hat = B_hat = 0`` for PD alone; none for exact compensation; NaN otherwise)."""
-    if ckind in (L.CK_INVERSE_DYNAMICS, L.CK_PD_FSNN):
-        return float(pp[L.PP_J] - cp[L.CP_J_HAT]), float(pp[L.PP_B] - cp[L.CP_B_HAT])
-    if ckind == L.CK_PD:
-        return float(pp[L.PP_J]), float(pp[L.PP_B])
-    if ckind == L.CK_EXACT:
-        return 0.0, 0.0
-    return math.nan, math.nan
 
 
 #: most weight values (samples x weights) the convergence test's weight log holds when the
