@@ -46,6 +46,7 @@ from .._config import Dialect, validate
 from .._inputs import CONFIG_MAX_BYTES, regular_input
 from .._parse import loads_toml
 from ..errors import ConfigError
+from ..model.lr import DEFAULT_LEARNING_RATE_FRACTION
 from .schema import BASELINE_MODELS, ClosedLoopTable, RecipeFile
 
 __all__ = ["Recipe", "DataSpec", "FitSpec", "ChecksSpec", "RunSpec", "ClosedLoopSpec",
@@ -152,7 +153,7 @@ class FitSpec:
     exclude_below: float | None = None
     exclude_transitions: float | None = None
     stick_velocity: float | None = None
-    learning_rate_fraction: float = 0.25
+    learning_rate_fraction: float = DEFAULT_LEARNING_RATE_FRACTION
     delta_epochs: int = 20
     random_state: int = 0
     baselines: list[str] = field(default_factory=lambda: ["coulomb", "viscous", "stribeck"])

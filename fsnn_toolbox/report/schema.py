@@ -11,6 +11,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field, WithJsonSchema
 
 from .._config import OneOf, Table
+from .._lawtable import LAW_NAMES as LAWS
 
 __all__ = ["RecipeFile", "ReportTable", "DataTable", "FitTable", "ChecksTable", "RunTable",
            "ClosedLoopTable", "VerdictTable", "RobustnessTable", "HuntingTable", "MachineTable",
@@ -21,7 +22,6 @@ BASELINE_MODELS = ("coulomb", "viscous", "stribeck", "tanh", "tanh_stribeck")
 FORMS = ("product", "tensor")
 METHODS = ("lstsq", "delta")
 JUMP_KINDS = ("sign", "stribeck")
-LAWS = ("gradient", "sigma", "emod", "projection", "deadzone")
 
 
 def _choices(names: tuple[str, ...]) -> str:
