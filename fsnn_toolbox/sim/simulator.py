@@ -489,7 +489,7 @@ class SimulationResult:
     @property
     def t(self) -> np.ndarray:
         """Log times, s."""
-        return self.signals[:, 0]
+        return self.signals[:, L.LOG_T]
 
     def __getitem__(self, name: str) -> np.ndarray:
         """A logged signal by name."""

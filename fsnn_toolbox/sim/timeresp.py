@@ -68,7 +68,7 @@ def to_timeresponse(res: Any, signals: Sequence[str] | None = None) -> Any:
     if not outs:
         raise ParameterError("to_timeresponse: choose at least one signal that is not an input "
                              f"({', '.join(INPUT_SIGNALS)})")
-    t = np.asarray(res.signals[:, 0])
+    t = np.asarray(res.t)
 
     def block(names: list[str]) -> np.ndarray:
         return np.asarray(res.signals[:, [cols.index(n) for n in names]]).T
