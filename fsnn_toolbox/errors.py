@@ -30,8 +30,15 @@ __all__ = [
 class FSNNInputError(ValueError):
     """Bad input from a user: a file, a column, a key or a parameter.
 
-    The message is one line that names the offending item.
+    The message is one line that names the offending item: control characters that reach
+    it from a user's file or key (a file name with a newline) are shown escaped.
     """
+
+    def __str__(self) -> str:
+        text = super().__str__()
+        if text.isprintable():
+            return text
+        return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
 
 
 class DatasetError(FSNNInputError):
