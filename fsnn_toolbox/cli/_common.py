@@ -15,7 +15,7 @@ from typing import Any
 
 from .._json import dumps, to_jsonable
 
-__all__ = ["run_command", "emit", "to_jsonable", "progress", "compile_notice", "input_path", "one_line", "int_in",
+__all__ = ["scenario_arg", "check_scenario_exists", "run_command", "emit", "to_jsonable", "progress", "compile_notice", "input_path", "one_line", "int_in",
            "finite_float"]
 
 
@@ -72,6 +72,28 @@ def input_path(value: str) -> Path:
         return regular_input(p)
     except FSNNInputError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def scenario_arg(value: str) -> str:
+    """argparse type of a SCENARIO argument: a TOML file (read once here) or a shipped name."""
+    p = Path(value)
+    if p.suffix == ".toml" and not p.exists():
+        raise argparse.ArgumentTypeError(f"{value}: no such file")
+    if p.is_dir():
+        raise argparse.ArgumentTypeError(f"{value}: is a folder, expected a scenario TOML file")
+    if p.exists():
+        return str(input_path(value))  # a stream is read once here
+    return value
+
+
+def check_scenario_exists(name: str) -> None:
+    """Refuse (exit 2) a SCENARIO that is neither a file nor the name of a shipped scenario."""
+    from ..errors import ConfigError
+    from ..sim import builtin_scenarios
+
+    if not Path(name).exists() and name not in builtin_scenarios():
+        raise ConfigError(f"{name}: no such scenario file or shipped scenario "
+                          f"(shipped: {list(builtin_scenarios())})")
 
 
 def _showwarning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001

@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from .._lawtable import LAW_NAMES
-from ._common import emit, finite_float
+from ._common import check_scenario_exists, emit, finite_float
 
 HELP = "export a fitted FSNN (or a scenario's PD + FSNN law) as dependency-free C (.h/.c)"
 DESCRIPTION = (
@@ -91,12 +91,7 @@ def run(args: argparse.Namespace) -> int:
                    ("--scenario", args.scenario if args.scenario and Path(args.scenario).exists() else None)],
                   folder=("--out", out_dir))
     if args.scenario:
-        from ..errors import ConfigError
-        from ..sim import builtin_scenarios
-
-        if not Path(args.scenario).exists() and args.scenario not in builtin_scenarios():
-            raise ConfigError(f"{args.scenario}: no such scenario file or shipped scenario "
-                              f"(shipped: {list(builtin_scenarios())})")
+        check_scenario_exists(args.scenario)
         if args.model is not None and not Path(args.model).is_file():
             raise ParameterError(f"{args.model}: no such model file")
         if args.verify:

@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import emit
-from .simulate import _scenario_arg
+from ._common import check_scenario_exists, emit, scenario_arg
 
 HELP = "stick-slip hunting of a loop (PID, PI cascade): simulated steady state and predictions"
 DESCRIPTION = (
@@ -20,7 +19,7 @@ DESCRIPTION = (
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", type=_scenario_arg, metavar="SCENARIO.toml",
+    p.add_argument("scenario", type=scenario_arg, metavar="SCENARIO.toml",
                    help="scenario file, or the name of a shipped scenario")
     p.add_argument("--duration", type=float, metavar="S",
                    help="first run length (default the scenario's; doubled while not yet repeating)")
@@ -40,12 +39,10 @@ def run(args: argparse.Namespace) -> int:
 
     from ..design.hunting import hunting_check
     from ..errors import ConfigError
-    from ..sim import builtin_scenarios, load_scenario
+    from ..sim import load_scenario
 
     name = args.scenario
-    if not Path(name).exists() and name not in builtin_scenarios():
-        raise ConfigError(f"{name}: no such scenario file or shipped scenario "
-                          f"(shipped: {list(builtin_scenarios())})")
+    check_scenario_exists(name)
     for opt in ("duration", "transient"):
         v = getattr(args, opt)
         if v is not None and not (math.isfinite(v) and v > 0):

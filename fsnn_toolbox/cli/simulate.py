@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from ._common import compile_notice, emit, progress
+from ._common import check_scenario_exists, compile_notice, emit, progress, scenario_arg
 
 HELP = "simulate a closed-loop scenario (TOML): plant, friction, controller, weight law"
 DESCRIPTION = (
@@ -16,21 +16,8 @@ DESCRIPTION = (
 )
 
 
-def _scenario_arg(value: str) -> str:
-    p = Path(value)
-    if p.suffix == ".toml" and not p.exists():
-        raise argparse.ArgumentTypeError(f"{value}: no such file")
-    if p.is_dir():
-        raise argparse.ArgumentTypeError(f"{value}: is a folder, expected a scenario TOML file")
-    if p.exists():
-        from ._common import input_path
-
-        return str(input_path(value))  # a stream is read once here
-    return value
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", type=_scenario_arg, metavar="SCENARIO.toml",
+    p.add_argument("scenario", type=scenario_arg, metavar="SCENARIO.toml",
                    help="scenario file, or the name of a shipped scenario")
     p.add_argument("--out", metavar="DIR", help="write <name>.csv and <name>.json here")
     p.add_argument("--log-weights", action="store_true",
@@ -44,14 +31,11 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from .._files import write_text_atomic
-    from ..errors import ConfigError
-    from ..sim import builtin_scenarios, load_scenario, simulate
+    from ..sim import load_scenario, simulate
     from ._common import to_jsonable
 
     name = args.scenario
-    if not Path(name).exists() and name not in builtin_scenarios():
-        raise ConfigError(f"{name}: no such scenario file or shipped scenario "
-                          f"(shipped: {list(builtin_scenarios())})")
+    check_scenario_exists(name)
     sc = load_scenario(name)
     if args.out:
         from ._guard import guard_outputs
