@@ -17,12 +17,8 @@ __all__ = ["RobustnessSummary", "summarize", "spearman", "read_summary"]
 
 
 def spearman(x: np.ndarray, y: np.ndarray) -> float:
-    """Spearman rank correlation of ``x`` and ``y``: Pearson's r of their average ranks
-    (:func:`scipy.stats.rankdata`, ties get the mean of their ranks).
-
-    It equals :func:`scipy.stats.spearmanr` up to rounding (1e-15 relative); the moments
-    are taken in this order (population moments of the ranks) so that the summaries of
-    earlier sweeps stay bit for bit the same.
+    """Spearman rank correlation of ``x`` and ``y``: :func:`scipy.stats.spearmanr` on the
+    finite pairs, with the sweep's guards.
 
     Parameters
     ----------
@@ -34,16 +30,15 @@ def spearman(x: np.ndarray, y: np.ndarray) -> float:
     float
         In [-1, 1]; NaN when either is constant or fewer than 3 finite pairs remain.
     """
-    from scipy.stats import rankdata
+    from scipy.stats import spearmanr
 
     m = np.isfinite(x) & np.isfinite(y)
     if m.sum() < 3:
         return math.nan
-    rx, ry = rankdata(x[m]), rankdata(y[m])
-    sx, sy = rx.std(), ry.std()
-    if not (sx > 0 and sy > 0):
+    xs, ys = x[m], y[m]
+    if np.all(xs == xs[0]) or np.all(ys == ys[0]):  # constant: no ranking (scipy would warn)
         return math.nan
-    return float(np.mean((rx - rx.mean()) * (ry - ry.mean())) / (sx * sy))
+    return float(spearmanr(xs, ys).statistic)
 
 
 def _frac(mask: np.ndarray, of: np.ndarray | None = None) -> float:
