@@ -258,8 +258,8 @@ def bench(name: str, repeat: int, batch: int, dgemm: float) -> None:
 
 
 def bench_batch(sc, n_runs: int, repeat: int, hand_ns: float, fl: int, dgemm: float) -> None:
-    from fsnn_toolbox.sim import simulate_batch
     from fsnn_toolbox.sim import _batch as BM
+    from fsnn_toolbox.sim import simulate_batch
 
     kvs = np.linspace(1.5, 3.0, n_runs)
     runs = [sc.with_overrides({"controller.kv": float(kv)}) for kv in kvs]

@@ -15,6 +15,16 @@ Basis layout (see :class:`fsnn_toolbox.model.basis.FourierBasis`):
 
 with ``t_i = omega_i (clip(x_i, lo_i, hi_i) - center_i)``.  Harmonics come from the
 angle-addition recurrence: one ``cos`` and one ``sin`` call per input.
+
+The basis shape at compile time
+-------------------------------
+``form`` is either the plain form code (0 product, 1 tensor; the harmonics are read from
+``nh`` at run time) or a *shape code* (:func:`shape_code`, >= 2) that packs the form, the
+number of inputs and every ``N_i``.  A kernel that receives the shape code as a compile-time
+constant (``numba.literally``: the closed-loop kernels of the sim stage) is compiled once per
+basis shape (and cached), so that the loops over inputs and harmonics have constant trip
+counts and unroll.  The floating-point operations and their order are the same either way, so
+the features are bit-identical.
 """
 
 from __future__ import annotations
@@ -23,18 +33,78 @@ import math
 
 import numba as nb
 import numpy as np
+from numba.core import types as nbtypes
+from numba.extending import typeof_impl
 
-__all__ = ["phi_row", "phi_matrix", "phi_rows", "delta_epoch"]
+__all__ = ["phi_row", "phi_matrix", "phi_rows", "delta_epoch", "shape_code", "ShapeCode", "SHAPE_MAX_INPUTS",
+           "SHAPE_MAX_HARMONICS"]
+
+#: the largest number of inputs and of harmonics per input a shape code holds (larger bases
+#: keep the plain form code: run-time loop bounds)
+SHAPE_MAX_INPUTS = 6
+SHAPE_MAX_HARMONICS = 255
+
+
+class ShapeCode(int):
+    """An ``int`` that numba types as a compile-time constant (``Literal[int]``).
+
+    A kernel that calls ``numba.literally`` on an argument recompiles, and re-runs type
+    inference on every call from Python, when it is given a plain ``int`` there; given a
+    ``ShapeCode`` its dispatcher finds the compiled variant directly (a few microseconds).
+    """
+
+    __slots__ = ()
+
+
+@typeof_impl.register(ShapeCode)
+def _typeof_shape_code(val, c):  # pragma: no cover - numba typing hook
+    return nbtypes.literal(int(val))
+
+
+def shape_code(nh, form: int) -> ShapeCode:
+    """The shape code of a basis: ``2 | form | m << 2 | N_1 << 8 | N_2 << 16 | ...``.
+
+    Parameters
+    ----------
+    nh : sequence of int
+        Harmonics per input (``N_i``).
+    form : int
+        0 product, 1 tensor.
+
+    Returns
+    -------
+    ShapeCode
+        The code (>= 2) for :func:`phi_row`'s ``form`` argument, or ``form`` itself when the
+        shape does not fit (more than :data:`SHAPE_MAX_INPUTS` inputs or more than
+        :data:`SHAPE_MAX_HARMONICS` harmonics).
+
+    Examples
+    --------
+    >>> shape_code([5, 5], 0) == 2 | 0 | 2 << 2 | 5 << 8 | 5 << 16
+    True
+    >>> shape_code([1] * 7, 0)
+    0
+    """
+    nh = [int(n) for n in nh]
+    if not nh or len(nh) > SHAPE_MAX_INPUTS or not all(1 <= n <= SHAPE_MAX_HARMONICS for n in nh):
+        return ShapeCode(int(form))
+    code = 2 | int(form) | (len(nh) << 2)
+    for i, n in enumerate(nh):
+        code |= n << (8 + 8 * i)
+    return ShapeCode(code)
 
 
 @nb.njit(cache=True, nogil=True)
 def phi_row(x, center, omega, lo, hi, nh, form, jidx, jkind, jvs, work, out):  # pragma: no cover
     """Write the features of one input vector ``x`` into ``out``.
 
-    ``work`` needs ``sum(K_i)`` entries (``K_i = 2 N_i`` or ``2 N_i + 1``).
+    ``work`` needs ``sum(K_i)`` entries (``K_i = 2 N_i`` or ``2 N_i + 1``).  ``form`` is the
+    form code or a shape code (:func:`shape_code`; then ``nh`` is not read).
     """
-    m = x.shape[0]
-    off = 1 if form == 0 else 0
+    coded = form >= 2
+    fm = form & 1 if coded else form
+    m = (form >> 2) & 63 if coded else x.shape[0]
+    off = 1 if fm == 0 else 0
     out[0] = 1.0
     out[off] = 1.0
     length = 1
@@ -48,8 +118,8 @@ def phi_row(x, center, omega, lo, hi, nh, form, jidx, jkind, jvs, work, out):  #
         th = omega[i] * (z - center[i])
         c1 = math.cos(th)
         s1 = math.sin(th)
-        n = nh[i]
-        if form == 0:
+        n = (form >> (8 + 8 * i)) & 255 if coded else nh[i]
+        if fm == 0:
             k_i = 2 * n
             base = pos
         else:

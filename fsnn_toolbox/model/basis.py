@@ -373,9 +373,26 @@ class FourierBasis:
         extra = 0 if self.form == "product" else 1
         return sum(2 * n + extra for n in self.n_harmonics)
 
-    def kernel_args(self) -> tuple[Any, ...]:
+    def kernel_args(self, *, specialised: bool = False) -> tuple[Any, ...]:
         """Arrays for :func:`fsnn_toolbox.model._kernels.phi_row`:
-        ``(center, omega, lo, hi, nh, form, jidx, jkind, jvs)``."""
+        ``(center, omega, lo, hi, nh, form, jidx, jkind, jvs)``.
+
+        Parameters
+        ----------
+        specialised : bool
+            Put the basis shape code (:func:`fsnn_toolbox.model._kernels.shape_code`) in the
+            ``form`` slot, for kernels compiled once per basis shape (the closed loop);
+            otherwise the plain form code (0 product, 1 tensor).
+
+        Returns
+        -------
+        tuple
+        """
+        if specialised:
+            from ._kernels import shape_code
+
+            a = self._arrays
+            return (*a[:5], shape_code(a[4], a[5]), *a[6:])
         return self._arrays
 
     def check_memory(self, n_rows: int, *, what: str = "evaluate") -> None:

@@ -737,6 +737,9 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
         and the work arrays it needs (allocated by the caller).  None for every other
         friction kind (the branch is compiled out).
     """
+    # the basis shape code as a compile-time constant: one compiled loop per basis shape
+    # (model._kernels.shape_code), the basis loops unroll; the same features bit for bit
+    nb.literally(form)
     n_steps = tb[0]
     mode = tb[1]
     sps = tb[2]

@@ -374,8 +374,8 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
 def _basis_args(basis: FourierBasis | None) -> tuple[Any, ...]:
     if basis is None:
         dummy = FourierBasis((1,), ((-1.0, 1.0),), (1.0,))
-        return (*dummy.kernel_args(), dummy.work_size)
-    return (*basis.kernel_args(), basis.work_size)
+        return (*dummy.kernel_args(specialised=True), dummy.work_size)
+    return (*basis.kernel_args(specialised=True), basis.work_size)
 
 
 #: most weight values (samples x weights) the convergence test's weight log holds when the

@@ -53,7 +53,7 @@ def _basis_args(basis: Any) -> tuple[Any, ...]:
 
     if basis is None:
         basis = FourierBasis((1,), ((-1.0, 1.0),), (1.0,))
-    return (*basis.kernel_args(), basis.work_size)
+    return (*basis.kernel_args(specialised=True), basis.work_size)
 
 
 def _law_name(law: Any) -> str:
