@@ -58,7 +58,7 @@ class ShapeCode(int):
 
 @typeof_impl.register(ShapeCode)
 def _typeof_shape_code(val, c):  # pragma: no cover - numba typing hook
-    return nbtypes.literal(int(val))
+    return nbtypes.literal(int(val))  # type: ignore[attr-defined]
 
 
 def shape_code(nh, form: int) -> ShapeCode:

@@ -19,6 +19,7 @@ import numpy as np
 from .._repr import short_repr
 from ..errors import ConfigError, ParameterError, SimulationError
 from ..model.basis import FourierBasis
+from . import _batch
 from . import _kernels as K
 from .convergence import Convergence, ConvergenceCriterion, criterion_for, weights_convergence
 from .friction import KIND_CODES
@@ -810,7 +811,7 @@ class BatchResult:
 
 
 def simulate_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
-                   allow_long: bool = False) -> BatchResult:
+                   allow_long: bool = False, batch_major: bool = True) -> BatchResult:
     """Run many closed loops in one compiled call (parallel over runs, no Python loop over
     time steps).
 
@@ -824,6 +825,11 @@ def simulate_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
         numba threads to use (default: numba's current setting).
     allow_long : bool
         Run even past :data:`MAX_STEPS` steps per run.
+    batch_major : bool
+        Run the runs it takes through the batch-major kernel (:mod:`fsnn_toolbox.sim._batch`:
+        lanes over runs, phi shared when the FSNN inputs are exogenous; bit-identical to the
+        per-run kernel), the others through the per-run kernel (default); False: every run
+        through the per-run kernel.
 
     Returns
     -------
@@ -871,10 +877,10 @@ def simulate_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
         numba.set_num_threads(int(threads))
     try:
         t0 = _time.perf_counter()
-        K.closed_loop_batch(stack("pp"), ints["fkind"], stack("fp"), ints["rkind"], stack("rp"),
-                            ints["dkind"], stack("dp"), ints["ckind"], stack("cp"), stack("lawp"),
-                            gains, p0.xsel, *_basis_args(p0.basis), p0.tb, p0.tf, stack("x0"), w,
-                            acc, status)
+        _batch.run_batch(stack("pp"), ints["fkind"], stack("fp"), ints["rkind"], stack("rp"),
+                         ints["dkind"], stack("dp"), ints["ckind"], stack("cp"), stack("lawp"),
+                         gains, p0.xsel, *_basis_args(p0.basis), p0.tb, p0.tf, stack("x0"), w,
+                         acc, status, batch_major=batch_major)
         elapsed = _time.perf_counter() - t0
     finally:
         if threads is not None:

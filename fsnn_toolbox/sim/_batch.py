@@ -1,0 +1,465 @@
+"""The batch-major closed-loop kernel: many runs of one scenario family, lanes over runs.
+
+:func:`fsnn_toolbox.sim._kernels.closed_loop_batch` runs each closed loop on its own
+(``prange`` over runs, one loop after the other in a thread).  For many runs of one family
+(the same time base and FSNN basis: a sweep over gains, friction levels, inertias, initial
+states...) this module runs ``LANES`` runs side by side instead:
+
+* the adaptive weights of a block of runs are held as one ``(neurons x lanes)`` array, so
+  the work per neuron (``W . phi`` and the weight update) is a loop over lanes that the
+  compiler vectorises;
+* the features ``phi`` are computed **once per step for the whole block** when the FSNN
+  inputs are exogenous (functions of the reference only: ``q_d``, ``q_d'``, ``q_d''``) and
+  every run of the block has the same reference; otherwise (state-dependent inputs such as
+  ``q'`` or ``e``, or references that differ) they are computed per run, and the rest is
+  still batched;
+* ``W . phi`` is fused with the weight update in one pass over ``W``: the dot product only
+  reads the old weights and the update ``W += dt F (phi r - sigma W)`` does not depend on
+  it, and each lane keeps the single-run kernel's four partial sums in the same order;
+* the rest of the step (the controller's PD and inverse-dynamics terms, the exact plant
+  step, the metrics at the log instants, the stop checks) is the single-run kernel's own
+  code, called per lane (``plant_step``, ``signal_eval``, ``_friction_actual``).
+
+So every run's floating-point operations are those of the single-run kernel, in the same
+order, and the results (metrics, status, final weights) are bit-identical to it
+(``tests/test_sim_batch_major.py`` checks every shipped scenario family and random sweeps).
+
+Which runs it takes (:func:`batch_major_ok`, the documented rule): the continuous-time exact
+scheme (``time.mode = "continuous"``) or the sampled controller (``"sampled"``); a PD + FSNN
+controller (``pd_fsnn``) or the drive's cascade + FSNN without integral action, with one
+adaptation gain for all weights (as every FSNN controller has); any plant friction except a
+fitted-model plant.  Everything else (RK4 mode, controllers without an
+FSNN, integral action, model plants) runs through the per-run kernel in the same call, and
+so does a run that stops early (blow-up): it is run again by the per-run kernel from its
+initial state, so its partial result is that kernel's, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numba as nb
+import numpy as np
+
+from . import _kernels as K
+
+__all__ = ["LANES", "batch_major_ok", "run_batch", "closed_loop_lanes"]
+
+#: runs per block (the lanes of one ``(neurons x lanes)`` weight array: 32 lanes of the
+#: paper's 101 neurons are 26 kB, inside the L1 cache)
+LANES = 32
+#: FSNN input codes that depend on the reference only (``q_d``, ``q_d'``, ``q_d''``)
+_EXOGENOUS = (2, 3, 4)
+
+
+def batch_major_ok(mode: int, ckind: int, cp: np.ndarray, fkind: int, gains: np.ndarray) -> bool:
+    """Whether one run goes through the batch-major kernel (the rule in the module docstring).
+
+    Parameters
+    ----------
+    mode : int
+        ``tb[1]``: 0 continuous (exact step), 1 RK4, 2 sampled.
+    ckind : int
+        Controller kind code (3 PD + FSNN, 8 cascade + FSNN).
+    cp : ndarray
+        Controller parameters (``cp[6]``: the cascade's integral gain).
+    fkind : int
+        Friction kind code (:data:`~fsnn_toolbox.sim._kernels.FK_MODEL`: a model plant).
+    gains : ndarray
+        The run's per-weight adaptation gains (the batch-major kernel takes one gain for all
+        weights of a run, as every FSNN controller has).
+
+    Returns
+    -------
+    bool
+    """
+    if mode not in (0, 2) or gains.size == 0 or fkind == K.FK_MODEL:
+        return False
+    g = np.ascontiguousarray(gains, dtype=np.float64).view(np.int64)
+    if not np.all(g == g[0]):  # bitwise: one gain (and one sign of zero) for every weight
+        return False
+    if ckind == 3:
+        return True
+    return ckind == 8 and not (cp.shape[0] > 6 and cp[6] != 0.0)
+
+
+@nb.njit(_nrt=False, cache=True, nogil=True, inline="always")
+def _lanes_shared(wi, hg, sp, r, sg, p):  # pragma: no cover
+    """One neuron ``i`` for every lane, ``phi_i = p`` shared: ``sp += W_i p`` (the dot
+    product's partial sum of this neuron) and ``W_i += dt F (p r - sigma W_i)``."""
+    for l in range(wi.shape[0]):
+        wo = wi[l]
+        sp[l] += wo * p
+        wi[l] = wo + hg[l] * (p * r[l] - sg[l] * wo)
+
+
+@nb.njit(_nrt=False, cache=True, nogil=True, inline="always")
+def _lanes_own(wi, hg, sp, r, sg, pi):  # pragma: no cover
+    """As :func:`_lanes_shared` with each lane's own ``phi_i`` (``pi``)."""
+    for l in range(wi.shape[0]):
+        wo = wi[l]
+        p = pi[l]
+        sp[l] += wo * p
+        wi[l] = wo + hg[l] * (p * r[l] - sg[l] * wo)
+
+
+@nb.njit(_nrt=False, cache=True, nogil=True)
+def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
+           center, omega, lo, hi, nh, form, jidx, jkind, jvs, tb, tf, x0, w, acc, status,
+           shared, W, WK, PHI, S, HG, R, SG, U, ACT, X, CL, RS, DS, TMP, work, phi1, xin):  # pragma: no cover
+    """Run the lanes ``idx`` (run indices) of one block to the end.
+
+    Work arrays (allocated by the caller): ``W, WK, PHI`` (nw, nl) (``WK``: the weights of
+    the lanes that do not adapt at a step); ``S`` (4, nl): the four
+    partial sums; ``HG, R, SG, U, ACT`` (nl,): ``dt F`` (the runs' gains are uniform over
+    the weights), ``r``, ``sigma``, adapting this step, still running; ``X`` (nl, 3); ``CL``
+    (nl, 9): the controller output of :func:`~fsnn_toolbox.sim._kernels.control_law` then
+    ``k_held, a_held``; ``RS, DS`` (nl, 3); ``TMP`` (nl, 2); ``work, phi1, xin``: one basis
+    row.
+    """
+    nb.literally(form)
+    nl = idx.shape[0]
+    nw = W.shape[0]
+    n_steps = tb[0]
+    mode = tb[1]
+    sps = tb[2]
+    log_every = tb[3]
+    nsub = tb[4]
+    h = tf[0]
+    dt_w = h if mode == 0 else h * sps
+    n4 = nw - nw % 4
+    nin = xsel.shape[0]
+    any_proj = False
+    for l in range(nl):
+        j = idx[l]
+        X[l, 0] = x0[j, 0]
+        X[l, 1] = x0[j, 1]
+        X[l, 2] = x0[j, 2]
+        for i in range(nw):
+            W[i, l] = w[j, i]
+        HG[l] = dt_w * gains[j, 0]
+        for i in range(acc.shape[1]):
+            acc[j, i] = 0.0
+        status[j, 0] = 0.0
+        status[j, 1] = 0.0
+        ACT[l] = 1.0
+        if lawp[j, 2] > 0.0:
+            any_proj = True
+    j0 = idx[0]
+    for step in range(n_steps + 1):
+        t = step * h
+        is_sample = mode != 2 or step % sps == 0
+        if shared:
+            K.signal_eval(rkind[j0], rp[j0], t, RS[0])
+            for l in range(1, nl):
+                RS[l, 0] = RS[0, 0]
+                RS[l, 1] = RS[0, 1]
+                RS[l, 2] = RS[0, 2]
+        else:
+            for l in range(nl):
+                K.signal_eval(rkind[idx[l]], rp[idx[l]], t, RS[l])
+        for l in range(nl):
+            K.signal_eval(dkind[idx[l]], dp[idx[l]], t, DS[l])
+        if is_sample:
+            # the controller without its FSNN term (control_law's code for kinds 3 and 8)
+            for l in range(nl):
+                j = idx[l]
+                q = X[l, 0]
+                v = X[l, 1]
+                kv = cp[j, 0]
+                lam = cp[j, 1]
+                e = RS[l, 0] - q
+                ed = RS[l, 1] - v
+                r = ed + lam * e
+                tau_pd = kv * r
+                if ckind[j] == 8:
+                    tau_pd = kv * (lam * e - v)
+                    tau = tau_pd
+                    k = kv
+                else:
+                    tau = cp[j, 2] * (RS[l, 2] + lam * ed) + cp[j, 3] * (RS[l, 1] + lam * e) + tau_pd
+                    k = kv + cp[j, 2] * lam
+                CL[l, 0] = tau
+                CL[l, 1] = tau_pd
+                CL[l, 3] = k
+                CL[l, 4] = r
+                CL[l, 5] = e
+                CL[l, 6] = ed
+                # adapt this step: running, not the last instant, outside the dead zone
+                ad = ACT[l] != 0.0 and step != n_steps and not abs(r) < lawp[j, 3]
+                U[l] = 1.0 if ad else 0.0
+                R[l] = r
+                SG[l] = lawp[j, 0] + lawp[j, 1] * abs(r)
+                S[0, l] = 0.0
+                S[1, l] = 0.0
+                S[2, l] = 0.0
+                S[3, l] = 0.0
+            # the features: once for the block, or per lane
+            if shared:
+                for i in range(nin):
+                    xin[i] = RS[0, xsel[i] - 2]
+                K.phi_row(xin, center, omega, lo, hi, nh, form, jidx, jkind, jvs, work, phi1)
+            else:
+                for l in range(nl):
+                    for i in range(nin):
+                        code = xsel[i]
+                        if code == 0:
+                            xin[i] = X[l, 0]
+                        elif code == 1:
+                            xin[i] = X[l, 1]
+                        elif code == 2:
+                            xin[i] = RS[l, 0]
+                        elif code == 3:
+                            xin[i] = RS[l, 1]
+                        elif code == 4:
+                            xin[i] = RS[l, 2]
+                        elif code == 5:
+                            xin[i] = CL[l, 5]
+                        elif code == 6:
+                            xin[i] = CL[l, 6]
+                        else:
+                            xin[i] = CL[l, 4]
+                    K.phi_row(xin, center, omega, lo, hi, nh, form, jidx, jkind, jvs, work, phi1)
+                    for i in range(nw):
+                        PHI[i, l] = phi1[i]
+            # W . phi fused with W += dt F (phi r - sigma W): the dot product reads the old
+            # weights; each lane keeps control_law's four partial sums in its order.  A lane
+            # that does not adapt at this step (dead zone, last instant) gets its weights
+            # back from a copy afterwards (exact; no select in the hot loop)
+            n_keep = 0
+            for l in range(nl):
+                if U[l] == 0.0 and ACT[l] != 0.0:
+                    for i in range(nw):
+                        WK[i, n_keep] = W[i, l]
+                    n_keep += 1
+            if shared:
+                for i in range(0, n4, 4):
+                    _lanes_shared(W[i], HG, S[0], R, SG, phi1[i])
+                    _lanes_shared(W[i + 1], HG, S[1], R, SG, phi1[i + 1])
+                    _lanes_shared(W[i + 2], HG, S[2], R, SG, phi1[i + 2])
+                    _lanes_shared(W[i + 3], HG, S[3], R, SG, phi1[i + 3])
+                for i in range(n4, nw):
+                    _lanes_shared(W[i], HG, S[0], R, SG, phi1[i])
+            else:
+                for i in range(0, n4, 4):
+                    _lanes_own(W[i], HG, S[0], R, SG, PHI[i])
+                    _lanes_own(W[i + 1], HG, S[1], R, SG, PHI[i + 1])
+                    _lanes_own(W[i + 2], HG, S[2], R, SG, PHI[i + 2])
+                    _lanes_own(W[i + 3], HG, S[3], R, SG, PHI[i + 3])
+                for i in range(n4, nw):
+                    _lanes_own(W[i], HG, S[0], R, SG, PHI[i])
+            for l in range(nl):
+                j = idx[l]
+                tau_ad = (S[0, l] + S[1, l]) + (S[2, l] + S[3, l])
+                tau = CL[l, 0] + tau_ad
+                k = CL[l, 3]
+                tmax = pp[j, 2]
+                if tau > tmax:
+                    tau = tmax
+                    k = 0.0
+                elif tau < -tmax:
+                    tau = -tmax
+                    k = 0.0
+                CL[l, 0] = tau
+                CL[l, 2] = tau_ad
+                CL[l, 3] = k
+                if ACT[l] != 0.0 and not (abs(tau) <= 1e9):
+                    ACT[l] = 0.0
+                    status[j, 0] = 3.0
+                    status[j, 1] = t
+            if n_keep:
+                n_keep = 0
+                for l in range(nl):
+                    if U[l] == 0.0 and ACT[l] != 0.0:
+                        for i in range(nw):
+                            W[i, l] = WK[i, n_keep]
+                        n_keep += 1
+            if any_proj:
+                # the projection onto ||W|| <= w_max, after the update (as _adapt)
+                for l in range(nl):
+                    wmax = lawp[idx[l], 2]
+                    if U[l] != 0.0 and wmax > 0.0:
+                        n2 = 0.0
+                        for i in range(nw):
+                            n2 += W[i, l] * W[i, l]
+                        if n2 > wmax * wmax:
+                            f = wmax / math.sqrt(n2)
+                            for i in range(nw):
+                                W[i, l] *= f
+        else:
+            for l in range(nl):
+                j = idx[l]
+                e = RS[l, 0] - X[l, 0]
+                ed = RS[l, 1] - X[l, 1]
+                CL[l, 4] = ed + cp[j, 1] * e
+                CL[l, 5] = e
+                CL[l, 6] = ed
+        for l in range(nl):
+            if ACT[l] == 0.0:
+                continue
+            j = idx[l]
+            q = X[l, 0]
+            v = X[l, 1]
+            if step % log_every == 0:
+                e = CL[l, 5]
+                dist = DS[l, 0]
+                fr = K._friction_actual(fkind[j], fp[j], v, X[l, 2], CL[l, 0] + dist - pp[j, 1] * v)
+                acc[j, 0] += e * e
+                acc[j, 1] += 1.0
+                if t <= tf[1]:
+                    acc[j, 2] += e * e
+                    acc[j, 3] += 1.0
+                if t >= tf[2]:
+                    acc[j, 4] += e * e
+                    acc[j, 5] += 1.0
+                    dfr = CL[l, 2] - fr
+                    acc[j, 6] += dfr * dfr
+                if abs(e) > acc[j, 7]:
+                    acc[j, 7] = abs(e)
+            if step == n_steps:
+                continue
+            if is_sample:
+                if mode == 0:
+                    CL[l, 7] = CL[l, 3]
+                    CL[l, 8] = CL[l, 0] + CL[l, 7] * v
+                else:
+                    CL[l, 7] = 0.0
+                    CL[l, 8] = CL[l, 0]
+            # the disturbance is exogenous: its midpoint value over the step
+            K.signal_eval(dkind[j], dp[j], t + 0.5 * h, DS[l])
+            K.plant_step(fkind[j], fp[j], pp[j, 0], pp[j, 1] + CL[l, 7], CL[l, 8] + DS[l, 0], h, nsub,
+                         X[l], TMP[l])
+            if not (math.isfinite(X[l, 0]) and math.isfinite(X[l, 1])):
+                ACT[l] = 0.0
+                status[j, 0] = 1.0
+                status[j, 1] = t + h
+            elif not abs(X[l, 1]) <= pp[j, 3]:
+                ACT[l] = 0.0
+                status[j, 0] = 2.0
+                status[j, 1] = t + h
+            elif not math.isfinite(W[0, l]):
+                ACT[l] = 0.0
+                status[j, 0] = 4.0
+                status[j, 1] = t + h
+    for l in range(nl):
+        j = idx[l]
+        for i in range(nw):
+            w[j, i] = W[i, l]
+
+
+@nb.njit(parallel=True, cache=True, nogil=True)
+def closed_loop_lanes(blocks, nblk, shared, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp,
+                      gains, xsel, center, omega, lo, hi, nh, form, jidx, jkind, jvs, work_size,
+                      tb, tf, x0, w, acc, status):  # pragma: no cover
+    """Run blocks of lanes in parallel (``prange`` over blocks).
+
+    ``blocks`` (n_blocks, LANES) int64 holds the run indices of each block (the first
+    ``nblk[b]`` entries); ``shared[b]``: the block computes ``phi`` once per step.  The other
+    arguments are those of :func:`~fsnn_toolbox.sim._kernels.closed_loop_batch` (per-run
+    arrays with a leading run axis; ``acc``, ``status`` and ``w`` of the block's runs are
+    written)."""
+    nw = w.shape[1]
+    ws = max(work_size, 1)
+    for b in nb.prange(blocks.shape[0]):
+        nl = nblk[b]
+        idx = blocks[b, :nl]
+        W = np.empty((nw, nl))
+        WK = np.empty((nw, nl))
+        PHI = np.empty((nw, nl)) if shared[b] == 0 else np.empty((1, 1))
+        S = np.zeros((4, nl))
+        V = np.zeros((5, nl))
+        X = np.zeros((nl, 3))
+        CL = np.zeros((nl, 9))
+        RS = np.zeros((nl, 3))
+        DS = np.zeros((nl, 3))
+        TMP = np.zeros((nl, 2))
+        work = np.zeros(ws)
+        phi1 = np.zeros(max(nw, 1))
+        xin = np.zeros(max(xsel.shape[0], 1))
+        _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
+               center, omega, lo, hi, nh, form, jidx, jkind, jvs, tb, tf, x0, w, acc, status,
+               shared[b] != 0, W, WK, PHI, S, V[0], V[1], V[2], V[3], V[4], X, CL, RS, DS, TMP, work,
+               phi1, xin)
+
+
+def _plan(ok: np.ndarray, rkind: np.ndarray, rp: np.ndarray, exogenous: bool,
+          lanes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Blocks of at most ``lanes`` runs (in run order, runs with one reference kept together
+    when the features can be shared), with their sizes and shared-phi flags."""
+    runs = np.flatnonzero(ok)
+    if exogenous and runs.size:
+        # group the runs by reference, stably, so that a block shares phi whenever it can
+        keys: dict[tuple[int, bytes], list[int]] = {}
+        for j in runs:
+            keys.setdefault((int(rkind[j]), rp[j].tobytes()), []).append(int(j))
+        groups = list(keys.values())
+    else:
+        groups = [list(map(int, runs))] if runs.size else []
+    blocks: list[list[int]] = []
+    flags: list[int] = []
+    for g in groups:
+        for s in range(0, len(g), lanes):
+            blocks.append(g[s:s + lanes])
+            flags.append(1 if exogenous else 0)
+    nb_ = len(blocks)
+    arr = np.zeros((max(nb_, 1), lanes), dtype=np.int64)
+    sizes = np.zeros(max(nb_, 1), dtype=np.int64)
+    for b, blk in enumerate(blocks):
+        arr[b, :len(blk)] = blk
+        sizes[b] = len(blk)
+    return arr[:nb_], sizes[:nb_], np.array(flags, dtype=np.int64)
+
+
+def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.ndarray:
+    """Many closed loops, metrics only: the batch-major kernel for the runs it takes, the
+    per-run kernel for the others; same arguments and outputs as
+    :func:`~fsnn_toolbox.sim._kernels.closed_loop_batch` (``w``, ``acc``, ``status`` are
+    written in place), bit-identical to it.
+
+    Parameters
+    ----------
+    *args
+        ``pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel, center, omega,
+        lo, hi, nh, form, jidx, jkind, jvs, work_size, tb, tf, x0, w, acc, status``: the
+        per-run arrays (leading run axis) and the shared FSNN inputs, basis (``form``: the
+        shape code) and time base.
+    lanes : int
+        Runs per block.
+    batch_major : bool
+        False: every run through the per-run kernel (the reference).
+
+    Returns
+    -------
+    ndarray of bool
+        Which runs the batch-major kernel ran to the end.
+    """
+    (pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel, center, omega, lo, hi,
+     nh, form, jidx, jkind, jvs, work_size, tb, tf, x0, w, acc, status) = args
+    n = pp.shape[0]
+    nw = w.shape[1]
+    mode = int(tb[1])
+    ok = np.array([batch_major and nw > 0 and batch_major_ok(mode, int(ckind[i]), cp[i], int(fkind[i]), gains[i])
+                   for i in range(n)], dtype=bool)
+    w0 = w.copy()
+    if ok.any():
+        exo = bool(xsel.size) and all(int(c) in _EXOGENOUS for c in xsel)
+        blocks, sizes, shared = _plan(ok, rkind, rp, exo, max(1, int(lanes)))
+        closed_loop_lanes(blocks, sizes, shared, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp,
+                          lawp, gains, xsel, center, omega, lo, hi, nh, form, jidx, jkind, jvs,
+                          work_size, tb, tf, x0, w, acc, status)
+        # a run that stopped early: its partial result is the per-run kernel's
+        ok &= status[:, 0] == 0.0
+    rest = np.flatnonzero(~ok)
+    if rest.size:
+        w_r = w0[rest].copy()
+        acc_r = np.zeros((rest.size, acc.shape[1]))
+        st_r = np.zeros((rest.size, 2))
+        K.closed_loop_batch(pp[rest], fkind[rest], fp[rest], rkind[rest], rp[rest], dkind[rest],
+                            dp[rest], ckind[rest], cp[rest], lawp[rest], gains[rest], xsel, center,
+                            omega, lo, hi, nh, form, jidx, jkind, jvs, work_size, tb, tf, x0[rest],
+                            w_r, acc_r, st_r)
+        w[rest] = w_r
+        acc[rest] = acc_r
+        status[rest] = st_r
+    return ok
