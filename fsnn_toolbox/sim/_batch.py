@@ -115,10 +115,10 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
     partial sums; ``HG, R, SG, U, ACT`` (nl,): ``dt F`` (the runs' gains are uniform over
     the weights), ``r``, ``sigma``, adapting this step, still running; ``X`` (nl, 3); ``CL``
     (nl, 9): the controller output of :func:`~fsnn_toolbox.sim._kernels.control_law` then
-    ``k_held, a_held``; ``RS, DS`` (nl, 3); ``TMP`` (nl, 2); ``work, phi1, xin``: one basis
+    ``k_held, a_held``; ``RS, DS`` (nl, 3); ``TMP`` (nl, 5) (the plant step's output and its memo of the
+    full step's exponentials); ``work, phi1, xin``: one basis
     row.
     """
-    nb.literally(form)
     nl = idx.shape[0]
     nw = W.shape[0]
     n_steps = tb[0]
@@ -373,7 +373,7 @@ def closed_loop_lanes(blocks, nblk, shared, pp, fkind, fp, rkind, rp, dkind, dp,
         CL = np.zeros((nl, 9))
         RS = np.zeros((nl, 3))
         DS = np.zeros((nl, 3))
-        TMP = np.zeros((nl, 2))
+        TMP = np.zeros((nl, 5))
         work = np.zeros(ws)
         phi1 = np.zeros(max(nw, 1))
         xin = np.zeros(max(xsel.shape[0], 1))
@@ -445,8 +445,11 @@ def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.nd
     if ok.any():
         exo = bool(xsel.size) and all(int(c) in _EXOGENOUS for c in xsel)
         blocks, sizes, shared = _plan(ok, rkind, rp, exo, max(1, int(lanes)))
+        # the shape code as a run-time value here: one compiled batch-major kernel for every
+        # basis shape (the shared phi is computed once per block step, its loop bounds cost
+        # little; a compile per shape costs about a minute on a loaded machine)
         closed_loop_lanes(blocks, sizes, shared, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp,
-                          lawp, gains, xsel, center, omega, lo, hi, nh, form, jidx, jkind, jvs,
+                          lawp, gains, xsel, center, omega, lo, hi, nh, int(form), jidx, jkind, jvs,
                           work_size, tb, tf, x0, w, acc, status)
         # a run that stopped early: its partial result is the per-run kernel's
         ok &= status[:, 0] == 0.0

@@ -202,8 +202,18 @@ def _lin_advance(q, v, b, c, J, t, out):  # pragma: no cover
         out[1] = v + acc * t
         return
     vinf = b / c
-    e = math.exp(-x)
-    em1 = -math.expm1(-x)
+    if out.shape[0] >= 5 and out[2] == x:
+        # the exponentials of the last step of this length (out[2:5] = x, e, em1: a caller's
+        # memo, the batch-major kernel's; the same numbers as computing them again)
+        e = out[3]
+        em1 = out[4]
+    else:
+        e = math.exp(-x)
+        em1 = -math.expm1(-x)
+        if out.shape[0] >= 5:
+            out[2] = x
+            out[3] = e
+            out[4] = em1
     out[1] = vinf + (v - vinf) * e
     out[0] = q + vinf * t + (v - vinf) * em1 / k
 
@@ -275,7 +285,12 @@ def plant_step(kind, fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
             else:
                 s = 1.0 if v > 0.0 else -1.0
             b = a - s * fc
-            tz = _time_to_zero(v, b, cc, J) if v != 0.0 else math.inf
+            if v != 0.0 and cc >= 0.0 and abs(v) * J >= 2.0 * trem * abs(b - cc * v):
+                # no stop within trem: |v'| is largest at the start (cc >= 0), so the time to
+                # zero is >= 2 trem; the branch below is the same without the log1p
+                tz = math.inf
+            else:
+                tz = _time_to_zero(v, b, cc, J) if v != 0.0 else math.inf
             if tz >= trem:
                 _lin_advance(q, v, b, cc, J, trem, tmp)
                 q = tmp[0]
@@ -763,7 +778,6 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
     rs = scratch[o:o + 3]
     ds = scratch[o + 3:o + 6]
     cout = scratch[o + 6:o + 13]
-    tmp = scratch[o + 13:o + 15]
     x = scratch[o + 15:o + 18]
     cl = scratch[o + 18:o + 25]
     xi = scratch[o + 25:o + 26]
@@ -773,6 +787,8 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
     k2 = scratch[o + 2 * nw:o + 3 * nw]
     k3 = scratch[o + 3 * nw:o + 4 * nw]
     k4 = scratch[o + 4 * nw:o + 5 * nw]
+    # the plant step's output and its memo of the full step's exponentials (_lin_advance)
+    tmp = scratch[o + 5 * nw:o + 5 * nw + 5]
     # a chunk [start, stop) of the run (tb[7], tb[8]); the state, weights, accumulators and
     # scratch carry over between chunks, which start at multiples of the sample period
     start = tb[7] if tb.shape[0] > 8 else 0
@@ -943,7 +959,7 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
 @nb.njit(**_JIT)
 def scratch_size(work_size, nw, n_inputs):  # pragma: no cover
     """Length of the ``scratch`` array of :func:`_loop_core`."""
-    return max(work_size, 1) + max(nw, 1) + max(n_inputs, 1) + 26 + 5 * nw
+    return max(work_size, 1) + max(nw, 1) + max(n_inputs, 1) + 26 + 5 * nw + 5
 
 
 @nb.njit(**_JIT)
