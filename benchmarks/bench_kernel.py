@@ -14,10 +14,10 @@ times both in the same run (alternating, best of ``--repeat``) and prints
 * the machine's measured dgemm rate (numpy ``matmul`` of two 2000 x 2000 matrices, one
   thread, in a subprocess with ``OPENBLAS_CORETYPE`` / ``OPENBLAS_L2_SIZE`` unset, which
   slow a current OpenBLAS: see the machine notes), and the loop's share of it;
-* with ``--batch R``: the batch-major kernel (:mod:`fsnn_toolbox.sim._batch`) on ``R``
-  runs of the same scenario (one thread), its ns per run-step and its ratio to the hand
-  loop (issue 17's goal: <= 0.4x), final weights checked bit for bit against the
-  single-run kernel.
+* with ``--batch R``: ``simulate_batch`` on ``R`` runs of the same scenario (K_v swept,
+  one thread) through the batch-major kernel (:mod:`fsnn_toolbox.sim._batch`) and through
+  the per-run kernel: ns per run-step, the batch-major kernel's ratio to the hand loop
+  (issue 17's goal: <= 0.4x), final weights checked bit for bit between the two.
 
 Scenarios: ``paper_n5`` (101 neurons) and ``paper_n2`` (17 neurons), 40 s at h = 1e-4 s
 (400 000 steps).  Run: ``python benchmarks/bench_kernel.py [--repeat 5] [--batch 64]``.
@@ -258,17 +258,16 @@ def bench(name: str, repeat: int, batch: int, dgemm: float) -> None:
 
 
 def bench_batch(sc, n_runs: int, repeat: int, hand_ns: float, fl: int, dgemm: float) -> None:
-    from fsnn_toolbox.sim import _batch as BM
     from fsnn_toolbox.sim import simulate_batch
 
     kvs = np.linspace(1.5, 3.0, n_runs)
     runs = [sc.with_overrides({"controller.kv": float(kv)}) for kv in kvs]
-    simulate_batch(runs[:2], threads=1)
-    BM.run_scenarios(runs[:2], threads=1)
+    simulate_batch(runs[:2], threads=1)  # compile or load the caches
+    simulate_batch(runs[:2], threads=1, batch_major=False)
     t_b = []
     t_s = []
     for _ in range(max(1, repeat // 2)):
-        rb = BM.run_scenarios(runs, threads=1)
+        rb = simulate_batch(runs, threads=1)
         t_b.append(rb.elapsed_s)
         rs = simulate_batch(runs, threads=1, batch_major=False)
         t_s.append(rs.elapsed_s)
@@ -278,8 +277,9 @@ def bench_batch(sc, n_runs: int, repeat: int, hand_ns: float, fl: int, dgemm: fl
     s_ns = min(t_s) / (n_runs * steps) * 1e9
     print(f"  batch-major kernel, {n_runs} runs (K_v swept), 1 thread: {b_ns:6.1f} ns per run-step "
           f"({fl / b_ns:5.2f} GFlop/s, {100 * fl / b_ns / dgemm:4.1f} % of dgemm)   RATIO batch / hand "
-          f"{b_ns / hand_ns:.2f}x (goal <= 0.4x); per-run kernel batch {s_ns:.1f} ns "
-          f"({s_ns / b_ns:.2f}x the batch-major); weights equal bit for bit: {same}")
+          f"{b_ns / hand_ns:.2f}x (goal <= 0.4x)")
+    print(f"  per-run kernel on the same batch, 1 thread: {s_ns:6.1f} ns per run-step ({s_ns / b_ns:.2f}x "
+          f"the batch-major); final weights equal bit for bit: {same}; load average {os.getloadavg()[0]:.2f}")
     assert same, "batch-major weights differ from the per-run kernel's"
 
 

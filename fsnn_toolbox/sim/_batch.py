@@ -43,12 +43,16 @@ import numba as nb
 import numpy as np
 
 from . import _kernels as K
+from . import layout as L
 
 __all__ = ["LANES", "batch_major_ok", "run_batch", "closed_loop_lanes"]
 
 #: runs per block (the lanes of one ``(neurons x lanes)`` weight array: 32 lanes of the
 #: paper's 101 neurons are 26 kB, inside the L1 cache)
 LANES = 32
+#: the held velocity gain and torque of a lane, after the controller output in ``CL``
+_K_HELD = L.N_CL
+_A_HELD = L.N_CL + 1
 #: FSNN input codes that depend on the reference only (``q_d``, ``q_d'``, ``q_d''``)
 _EXOGENOUS = (2, 3, 4)
 
@@ -74,14 +78,14 @@ def batch_major_ok(mode: int, ckind: int, cp: np.ndarray, fkind: int, gains: np.
     -------
     bool
     """
-    if mode not in (0, 2) or gains.size == 0 or fkind == K.FK_MODEL:
+    if mode not in (L.MODE_CONTINUOUS, L.MODE_SAMPLED) or gains.size == 0 or fkind == K.FK_MODEL:
         return False
     g = np.ascontiguousarray(gains, dtype=np.float64).view(np.int64)
     if not np.all(g == g[0]):  # bitwise: one gain (and one sign of zero) for every weight
         return False
-    if ckind == 3:
+    if ckind == L.CK_PD_FSNN:
         return True
-    return ckind == 8 and not (cp.shape[0] > 6 and cp[6] != 0.0)
+    return ckind == L.CK_CASCADE_FSNN and not (cp.shape[0] > L.CP_KI and cp[L.CP_KI] != 0.0)
 
 
 @nb.njit(_nrt=False, cache=True, nogil=True, inline="always")
@@ -106,7 +110,7 @@ def _lanes_own(wi, hg, sp, r, sg, pi):  # pragma: no cover
 
 @nb.njit(_nrt=False, cache=True, nogil=True)
 def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
-           center, omega, lo, hi, nh, form, jidx, jkind, jvs, tb, tf, x0, w, acc, status,
+           center, omega, lo, hi, nh, form, jidx, jkind, jvs, tb, tf, fx, x0, w, acc, status, VTR, jb,
            shared, W, WK, PHI, S, HG, R, SG, U, ACT, X, CL, RS, DS, TMP, work, phi1, xin):  # pragma: no cover
     """Run the lanes ``idx`` (run indices) of one block to the end.
 
@@ -115,41 +119,44 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
     partial sums; ``HG, R, SG, U, ACT`` (nl,): ``dt F`` (the runs' gains are uniform over
     the weights), ``r``, ``sigma``, adapting this step, still running; ``X`` (nl, 3); ``CL``
     (nl, 9): the controller output of :func:`~fsnn_toolbox.sim._kernels.control_law` then
-    ``k_held, a_held``; ``RS, DS`` (nl, 3); ``TMP`` (nl, 5) (the plant step's output and its memo of the
+    ``k_held, a_held``; ``VTR`` (nl, n_log - jb): each lane's ``q'`` at the log rows from
+    ``jb`` on (the hunting figures); ``RS, DS`` (nl, 3); ``TMP`` (nl, 5) (the plant step's output and its memo of the
     full step's exponentials); ``work, phi1, xin``: one basis
     row.
     """
     nl = idx.shape[0]
     nw = W.shape[0]
-    n_steps = tb[0]
-    mode = tb[1]
-    sps = tb[2]
-    log_every = tb[3]
-    nsub = tb[4]
-    h = tf[0]
-    dt_w = h if mode == 0 else h * sps
+    n_steps = tb[L.TB_N_STEPS]
+    mode = tb[L.TB_MODE]
+    sps = tb[L.TB_STEPS_PER_SAMPLE]
+    log_every = tb[L.TB_LOG_EVERY]
+    nsub = tb[L.TB_N_SUB]
+    h = tf[L.TF_H]
+    dt_w = h if mode == L.MODE_CONTINUOUS else h * sps
     n4 = nw - nw % 4
     nin = xsel.shape[0]
     any_proj = False
     for l in range(nl):
         j = idx[l]
-        X[l, 0] = x0[j, 0]
-        X[l, 1] = x0[j, 1]
-        X[l, 2] = x0[j, 2]
+        X[l, L.X_Q] = x0[j, L.X_Q]
+        X[l, L.X_V] = x0[j, L.X_V]
+        X[l, L.X_Z] = x0[j, L.X_Z]
         for i in range(nw):
             W[i, l] = w[j, i]
         HG[l] = dt_w * gains[j, 0]
         for i in range(acc.shape[1]):
             acc[j, i] = 0.0
-        status[j, 0] = 0.0
-        status[j, 1] = 0.0
+        acc[j, L.ACC_Q_MIN_LAST] = math.inf
+        acc[j, L.ACC_Q_MAX_LAST] = -math.inf
+        status[j, L.ST_CODE] = 0.0
+        status[j, L.ST_TIME] = 0.0
         ACT[l] = 1.0
-        if lawp[j, 2] > 0.0:
+        if lawp[j, L.LAW_W_MAX] > 0.0:
             any_proj = True
     j0 = idx[0]
     for step in range(n_steps + 1):
         t = step * h
-        is_sample = mode != 2 or step % sps == 0
+        is_sample = mode != L.MODE_SAMPLED or step % sps == 0
         if shared:
             K.signal_eval(rkind[j0], rp[j0], t, RS[0])
             for l in range(1, nl):
@@ -165,32 +172,32 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
             # the controller without its FSNN term (control_law's code for kinds 3 and 8)
             for l in range(nl):
                 j = idx[l]
-                q = X[l, 0]
-                v = X[l, 1]
-                kv = cp[j, 0]
-                lam = cp[j, 1]
+                q = X[l, L.X_Q]
+                v = X[l, L.X_V]
+                kv = cp[j, L.CP_KV]
+                lam = cp[j, L.CP_LAM]
                 e = RS[l, 0] - q
                 ed = RS[l, 1] - v
                 r = ed + lam * e
                 tau_pd = kv * r
-                if ckind[j] == 8:
+                if ckind[j] == L.CK_CASCADE_FSNN:
                     tau_pd = kv * (lam * e - v)
                     tau = tau_pd
                     k = kv
                 else:
-                    tau = cp[j, 2] * (RS[l, 2] + lam * ed) + cp[j, 3] * (RS[l, 1] + lam * e) + tau_pd
-                    k = kv + cp[j, 2] * lam
-                CL[l, 0] = tau
-                CL[l, 1] = tau_pd
-                CL[l, 3] = k
-                CL[l, 4] = r
-                CL[l, 5] = e
-                CL[l, 6] = ed
+                    tau = cp[j, L.CP_J_HAT] * (RS[l, 2] + lam * ed) + cp[j, L.CP_B_HAT] * (RS[l, 1] + lam * e) + tau_pd
+                    k = kv + cp[j, L.CP_J_HAT] * lam
+                CL[l, L.CL_TAU] = tau
+                CL[l, L.CL_TAU_PD] = tau_pd
+                CL[l, L.CL_K] = k
+                CL[l, L.CL_R] = r
+                CL[l, L.CL_E] = e
+                CL[l, L.CL_E_DOT] = ed
                 # adapt this step: running, not the last instant, outside the dead zone
-                ad = ACT[l] != 0.0 and step != n_steps and not abs(r) < lawp[j, 3]
+                ad = ACT[l] != 0.0 and step != n_steps and not abs(r) < lawp[j, L.LAW_DEAD_ZONE]
                 U[l] = 1.0 if ad else 0.0
                 R[l] = r
-                SG[l] = lawp[j, 0] + lawp[j, 1] * abs(r)
+                SG[l] = lawp[j, L.LAW_SIGMA] + lawp[j, L.LAW_KAPPA] * abs(r)
                 S[0, l] = 0.0
                 S[1, l] = 0.0
                 S[2, l] = 0.0
@@ -205,9 +212,9 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
                     for i in range(nin):
                         code = xsel[i]
                         if code == 0:
-                            xin[i] = X[l, 0]
+                            xin[i] = X[l, L.X_Q]
                         elif code == 1:
-                            xin[i] = X[l, 1]
+                            xin[i] = X[l, L.X_V]
                         elif code == 2:
                             xin[i] = RS[l, 0]
                         elif code == 3:
@@ -215,11 +222,11 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
                         elif code == 4:
                             xin[i] = RS[l, 2]
                         elif code == 5:
-                            xin[i] = CL[l, 5]
+                            xin[i] = CL[l, L.CL_E]
                         elif code == 6:
-                            xin[i] = CL[l, 6]
+                            xin[i] = CL[l, L.CL_E_DOT]
                         else:
-                            xin[i] = CL[l, 4]
+                            xin[i] = CL[l, L.CL_R]
                     K.phi_row(xin, center, omega, lo, hi, nh, form, jidx, jkind, jvs, work, phi1)
                     for i in range(nw):
                         PHI[i, l] = phi1[i]
@@ -252,22 +259,22 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
             for l in range(nl):
                 j = idx[l]
                 tau_ad = (S[0, l] + S[1, l]) + (S[2, l] + S[3, l])
-                tau = CL[l, 0] + tau_ad
-                k = CL[l, 3]
-                tmax = pp[j, 2]
+                tau = CL[l, L.CL_TAU] + tau_ad
+                k = CL[l, L.CL_K]
+                tmax = pp[j, L.PP_TAU_MAX]
                 if tau > tmax:
                     tau = tmax
                     k = 0.0
                 elif tau < -tmax:
                     tau = -tmax
                     k = 0.0
-                CL[l, 0] = tau
-                CL[l, 2] = tau_ad
-                CL[l, 3] = k
-                if ACT[l] != 0.0 and not (abs(tau) <= 1e9):
+                CL[l, L.CL_TAU] = tau
+                CL[l, L.CL_TAU_AD] = tau_ad
+                CL[l, L.CL_K] = k
+                if ACT[l] != 0.0 and not (abs(tau) <= K._TAU_BLOWUP):
                     ACT[l] = 0.0
-                    status[j, 0] = 3.0
-                    status[j, 1] = t
+                    status[j, L.ST_CODE] = 3.0
+                    status[j, L.ST_TIME] = t
             if n_keep:
                 n_keep = 0
                 for l in range(nl):
@@ -278,7 +285,7 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
             if any_proj:
                 # the projection onto ||W|| <= w_max, after the update (as _adapt)
                 for l in range(nl):
-                    wmax = lawp[idx[l], 2]
+                    wmax = lawp[idx[l], L.LAW_W_MAX]
                     if U[l] != 0.0 and wmax > 0.0:
                         n2 = 0.0
                         for i in range(nw):
@@ -290,58 +297,86 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
         else:
             for l in range(nl):
                 j = idx[l]
-                e = RS[l, 0] - X[l, 0]
-                ed = RS[l, 1] - X[l, 1]
-                CL[l, 4] = ed + cp[j, 1] * e
-                CL[l, 5] = e
-                CL[l, 6] = ed
+                e = RS[l, 0] - X[l, L.X_Q]
+                ed = RS[l, 1] - X[l, L.X_V]
+                CL[l, L.CL_R] = ed + cp[j, L.CP_LAM] * e
+                CL[l, L.CL_E] = e
+                CL[l, L.CL_E_DOT] = ed
         for l in range(nl):
             if ACT[l] == 0.0:
                 continue
             j = idx[l]
-            q = X[l, 0]
-            v = X[l, 1]
+            q = X[l, L.X_Q]
+            v = X[l, L.X_V]
             if step % log_every == 0:
-                e = CL[l, 5]
+                # the accumulators at a log instant: _loop_core's code
+                lam = cp[j, L.CP_LAM]
+                e = CL[l, L.CL_E]
                 dist = DS[l, 0]
-                fr = K._friction_actual(fkind[j], fp[j], v, X[l, 2], CL[l, 0] + dist - pp[j, 1] * v)
-                acc[j, 0] += e * e
-                acc[j, 1] += 1.0
-                if t <= tf[1]:
-                    acc[j, 2] += e * e
-                    acc[j, 3] += 1.0
-                if t >= tf[2]:
-                    acc[j, 4] += e * e
-                    acc[j, 5] += 1.0
-                    dfr = CL[l, 2] - fr
-                    acc[j, 6] += dfr * dfr
-                if abs(e) > acc[j, 7]:
-                    acc[j, 7] = abs(e)
+                tau = CL[l, L.CL_TAU]
+                fr = K._friction_actual(fkind[j], fp[j], v, X[l, L.X_Z], tau + dist - pp[j, L.PP_B] * v)
+                ilog = step // log_every
+                if ilog >= jb and ilog - jb < VTR.shape[1]:
+                    VTR[l, ilog - jb] = v
+                a = acc[j]
+                a[L.ACC_SSE] += e * e
+                a[L.ACC_N] += 1.0
+                if t <= tf[L.TF_FIRST_END]:
+                    a[L.ACC_SSE_FIRST] += e * e
+                    a[L.ACC_N_FIRST] += 1.0
+                if t >= tf[L.TF_LAST_START]:
+                    a[L.ACC_SSE_LAST] += e * e
+                    a[L.ACC_N_LAST] += 1.0
+                    dfr = CL[l, L.CL_TAU_AD] - fr
+                    a[L.ACC_SSE_FRICTION_LAST] += dfr * dfr
+                    if abs(e) > a[L.ACC_MAX_E_LAST]:
+                        a[L.ACC_MAX_E_LAST] = abs(e)
+                    if abs(CL[l, L.CL_R]) > a[L.ACC_SUP_R_LAST]:
+                        a[L.ACC_SUP_R_LAST] = abs(CL[l, L.CL_R])
+                    if q < a[L.ACC_Q_MIN_LAST]:
+                        a[L.ACC_Q_MIN_LAST] = q
+                    if q > a[L.ACC_Q_MAX_LAST]:
+                        a[L.ACC_Q_MAX_LAST] = q
+                if abs(e) > a[L.ACC_MAX_E]:
+                    a[L.ACC_MAX_E] = abs(e)
+                a[L.ACC_SS_TAU] += tau * tau
+                if abs(tau) > a[L.ACC_MAX_TAU]:
+                    a[L.ACC_MAX_TAU] = abs(tau)
+                if v == 0.0:
+                    a[L.ACC_N_STUCK] += 1.0
+                if abs(v) > a[L.ACC_V_MAX]:
+                    a[L.ACC_V_MAX] = abs(v)
+                if t >= fx[j, L.FX_T_EPS]:
+                    d = abs(fr - CL[l, L.CL_TAU_AD] - dist
+                            + fx[j, L.FX_DJ] * (RS[l, 2] + lam * CL[l, L.CL_E_DOT])
+                            + fx[j, L.FX_DB] * (RS[l, 1] + lam * e))
+                    if d > a[L.ACC_EPS_REALISED]:
+                        a[L.ACC_EPS_REALISED] = d
             if step == n_steps:
                 continue
             if is_sample:
-                if mode == 0:
-                    CL[l, 7] = CL[l, 3]
-                    CL[l, 8] = CL[l, 0] + CL[l, 7] * v
+                if mode == L.MODE_CONTINUOUS:
+                    CL[l, _K_HELD] = CL[l, L.CL_K]
+                    CL[l, _A_HELD] = CL[l, L.CL_TAU] + CL[l, _K_HELD] * v
                 else:
-                    CL[l, 7] = 0.0
-                    CL[l, 8] = CL[l, 0]
+                    CL[l, _K_HELD] = 0.0
+                    CL[l, _A_HELD] = CL[l, L.CL_TAU]
             # the disturbance is exogenous: its midpoint value over the step
             K.signal_eval(dkind[j], dp[j], t + 0.5 * h, DS[l])
-            K.plant_step(fkind[j], fp[j], pp[j, 0], pp[j, 1] + CL[l, 7], CL[l, 8] + DS[l, 0], h, nsub,
+            K.plant_step(fkind[j], fp[j], pp[j, L.PP_J], pp[j, L.PP_B] + CL[l, _K_HELD], CL[l, _A_HELD] + DS[l, 0], h, nsub,
                          X[l], TMP[l])
-            if not (math.isfinite(X[l, 0]) and math.isfinite(X[l, 1])):
+            if not (math.isfinite(X[l, L.X_Q]) and math.isfinite(X[l, L.X_V])):
                 ACT[l] = 0.0
-                status[j, 0] = 1.0
-                status[j, 1] = t + h
-            elif not abs(X[l, 1]) <= pp[j, 3]:
+                status[j, L.ST_CODE] = 1.0
+                status[j, L.ST_TIME] = t + h
+            elif not abs(X[l, L.X_V]) <= pp[j, L.PP_V_BLOWUP]:
                 ACT[l] = 0.0
-                status[j, 0] = 2.0
-                status[j, 1] = t + h
+                status[j, L.ST_CODE] = 2.0
+                status[j, L.ST_TIME] = t + h
             elif not math.isfinite(W[0, l]):
                 ACT[l] = 0.0
-                status[j, 0] = 4.0
-                status[j, 1] = t + h
+                status[j, L.ST_CODE] = 4.0
+                status[j, L.ST_TIME] = t + h
     for l in range(nl):
         j = idx[l]
         for i in range(nw):
@@ -351,7 +386,7 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
 @nb.njit(parallel=True, cache=True, nogil=True)
 def closed_loop_lanes(blocks, nblk, shared, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp,
                       gains, xsel, center, omega, lo, hi, nh, form, jidx, jkind, jvs, work_size,
-                      tb, tf, x0, w, acc, status):  # pragma: no cover
+                      tb, tf, fx, x0, w, acc, status):  # pragma: no cover
     """Run blocks of lanes in parallel (``prange`` over blocks).
 
     ``blocks`` (n_blocks, LANES) int64 holds the run indices of each block (the first
@@ -361,6 +396,9 @@ def closed_loop_lanes(blocks, nblk, shared, pp, fkind, fp, rkind, rp, dkind, dp,
     written)."""
     nw = w.shape[1]
     ws = max(work_size, 1)
+    log_every = tb[L.TB_LOG_EVERY]
+    n_log = tb[L.TB_N_STEPS] // log_every + 1
+    jb = K.trace_start(log_every, tf[L.TF_H], tf[L.TF_LAST_START], n_log)
     for b in nb.prange(blocks.shape[0]):
         nl = nblk[b]
         idx = blocks[b, :nl]
@@ -370,17 +408,20 @@ def closed_loop_lanes(blocks, nblk, shared, pp, fkind, fp, rkind, rp, dkind, dp,
         S = np.zeros((4, nl))
         V = np.zeros((5, nl))
         X = np.zeros((nl, 3))
-        CL = np.zeros((nl, 9))
+        CL = np.zeros((nl, L.N_CL + 2))
         RS = np.zeros((nl, 3))
         DS = np.zeros((nl, 3))
         TMP = np.zeros((nl, 5))
         work = np.zeros(ws)
         phi1 = np.zeros(max(nw, 1))
         xin = np.zeros(max(xsel.shape[0], 1))
+        VTR = np.empty((nl, n_log - jb))
         _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
-               center, omega, lo, hi, nh, form, jidx, jkind, jvs, tb, tf, x0, w, acc, status,
+               center, omega, lo, hi, nh, form, jidx, jkind, jvs, tb, tf, fx, x0, w, acc, status, VTR, jb,
                shared[b] != 0, W, WK, PHI, S, V[0], V[1], V[2], V[3], V[4], X, CL, RS, DS, TMP, work,
                phi1, xin)
+        for l in range(nl):
+            K.hunting_figures(acc[idx[l]], VTR[l], jb, log_every, tf[L.TF_H], tf[L.TF_LAST_START])
 
 
 def _plan(ok: np.ndarray, rkind: np.ndarray, rp: np.ndarray, exogenous: bool,
@@ -421,7 +462,7 @@ def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.nd
     ----------
     *args
         ``pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel, center, omega,
-        lo, hi, nh, form, jidx, jkind, jvs, work_size, tb, tf, x0, w, acc, status``: the
+        lo, hi, nh, form, jidx, jkind, jvs, work_size, tb, tf, fx, x0, w, acc, status``: the
         per-run arrays (leading run axis) and the shared FSNN inputs, basis (``form``: the
         shape code) and time base.
     lanes : int
@@ -435,10 +476,10 @@ def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.nd
         Which runs the batch-major kernel ran to the end.
     """
     (pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel, center, omega, lo, hi,
-     nh, form, jidx, jkind, jvs, work_size, tb, tf, x0, w, acc, status) = args
+     nh, form, jidx, jkind, jvs, work_size, tb, tf, fx, x0, w, acc, status) = args
     n = pp.shape[0]
     nw = w.shape[1]
-    mode = int(tb[1])
+    mode = int(tb[L.TB_MODE])
     ok = np.array([batch_major and nw > 0 and batch_major_ok(mode, int(ckind[i]), cp[i], int(fkind[i]), gains[i])
                    for i in range(n)], dtype=bool)
     w0 = w.copy()
@@ -450,9 +491,9 @@ def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.nd
         # little; a compile per shape costs about a minute on a loaded machine)
         closed_loop_lanes(blocks, sizes, shared, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp,
                           lawp, gains, xsel, center, omega, lo, hi, nh, int(form), jidx, jkind, jvs,
-                          work_size, tb, tf, x0, w, acc, status)
+                          work_size, tb, tf, fx, x0, w, acc, status)
         # a run that stopped early: its partial result is the per-run kernel's
-        ok &= status[:, 0] == 0.0
+        ok &= status[:, L.ST_CODE] == 0.0
     rest = np.flatnonzero(~ok)
     if rest.size:
         w_r = w0[rest].copy()
@@ -460,8 +501,8 @@ def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.nd
         st_r = np.zeros((rest.size, 2))
         K.closed_loop_batch(pp[rest], fkind[rest], fp[rest], rkind[rest], rp[rest], dkind[rest],
                             dp[rest], ckind[rest], cp[rest], lawp[rest], gains[rest], xsel, center,
-                            omega, lo, hi, nh, form, jidx, jkind, jvs, work_size, tb, tf, x0[rest],
-                            w_r, acc_r, st_r)
+                            omega, lo, hi, nh, form, jidx, jkind, jvs, work_size, tb, tf, fx[rest],
+                            x0[rest], w_r, acc_r, st_r)
         w[rest] = w_r
         acc[rest] = acc_r
         status[rest] = st_r
