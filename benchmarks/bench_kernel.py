@@ -20,7 +20,10 @@ times both in the same run (alternating, best of ``--repeat``) and prints
   (issue 17's goal: <= 0.4x), final weights checked bit for bit between the two.
 
 Scenarios: ``paper_n5`` (101 neurons) and ``paper_n2`` (17 neurons), 40 s at h = 1e-4 s
-(400 000 steps).  Run: ``python benchmarks/bench_kernel.py [--repeat 5] [--batch 64]``.
+(400 000 steps).  With ``--loops 1000``: 1000 such loops of paper_n5 (swept) through
+``simulate_batch`` on 2 threads and on 1 (the issue's "1000 x 40 s loops in < 10 s on 2
+cores" and "second core >= 1.8x").
+Run: ``python benchmarks/bench_kernel.py [--repeat 5] [--batch 64] [--loops 1000]``.
 """
 
 from __future__ import annotations
@@ -195,13 +198,19 @@ def hand_args(name: str):
     return sc, N, args, b.n_neurons
 
 
-def run_hand(loop, args, nw: int, N: int):
+def run_hand(loop, args, nw: int, N: int, clock=time.perf_counter):
     w = np.zeros(nw)
     x = np.zeros(2)
     wk = np.zeros(nw + 4 * N)
-    t0 = time.perf_counter()
+    t0 = clock()
     loop(*args, w, x, wk)
-    return time.perf_counter() - t0, w, x
+    return clock() - t0, w, x
+
+
+def _cpu(fn) -> float:
+    c0 = time.process_time()
+    fn()
+    return time.process_time() - c0
 
 
 def measure_dgemm(n: int = 2000) -> dict:
@@ -239,6 +248,12 @@ def bench(name: str, repeat: int, batch: int, dgemm: float) -> None:
         th.append(run_hand(loop, args, nw, N)[0])
         tk.append(simulate(sc).elapsed_s)
     cores = (time.process_time() - c0) / (time.perf_counter() - w0)
+    # the same in CPU time of this process (less sensitive to other work on the machine)
+    ch = []
+    ck = []
+    for _ in range(repeat):
+        ch.append(run_hand(loop, args, nw, N, time.process_time)[0])
+        ck.append(_cpu(lambda: simulate(sc)))
     steps = args[0]
     fl = flops_per_step(N)
     hand_ns = min(th) / steps * 1e9
@@ -253,11 +268,14 @@ def bench(name: str, repeat: int, batch: int, dgemm: float) -> None:
     print(f"  ({fl} flops per step counted; best of {repeat}, alternating; median ratio "
           f"{np.median(tk) / np.median(th):.2f}x; cores obtained {cores:.2f}; load average "
           f"{os.getloadavg()[0]:.2f})")
+    print(f"  CPU time: hand loop {min(ch) / steps * 1e9:.1f} ns/step, toolbox kernel (whole simulate "
+          f"call) {min(ck) / steps * 1e9:.1f} ns/step: RATIO {min(ck) / min(ch):.2f}x")
     if batch:
-        bench_batch(sc, batch, repeat, hand_ns, fl, dgemm)
+        bench_batch(sc, batch, repeat, hand_ns, fl, dgemm, min(ch) / steps * 1e9)
 
 
-def bench_batch(sc, n_runs: int, repeat: int, hand_ns: float, fl: int, dgemm: float) -> None:
+def bench_batch(sc, n_runs: int, repeat: int, hand_ns: float, fl: int, dgemm: float,
+                hand_cpu_ns: float) -> None:
     from fsnn_toolbox.sim import simulate_batch
 
     kvs = np.linspace(1.5, 3.0, n_runs)
@@ -266,10 +284,16 @@ def bench_batch(sc, n_runs: int, repeat: int, hand_ns: float, fl: int, dgemm: fl
     simulate_batch(runs[:2], threads=1, batch_major=False)
     t_b = []
     t_s = []
+    c_b = []
+    c_s = []
     for _ in range(max(1, repeat // 2)):
+        c0 = time.process_time()
         rb = simulate_batch(runs, threads=1)
+        c_b.append(time.process_time() - c0)
         t_b.append(rb.elapsed_s)
+        c0 = time.process_time()
         rs = simulate_batch(runs, threads=1, batch_major=False)
+        c_s.append(time.process_time() - c0)
         t_s.append(rs.elapsed_s)
     same = np.array_equal(rb.weights, rs.weights)
     steps = sc.time.n_steps
@@ -280,7 +304,42 @@ def bench_batch(sc, n_runs: int, repeat: int, hand_ns: float, fl: int, dgemm: fl
           f"{b_ns / hand_ns:.2f}x (goal <= 0.4x)")
     print(f"  per-run kernel on the same batch, 1 thread: {s_ns:6.1f} ns per run-step ({s_ns / b_ns:.2f}x "
           f"the batch-major); final weights equal bit for bit: {same}; load average {os.getloadavg()[0]:.2f}")
+    cb = min(c_b) / (n_runs * steps) * 1e9
+    cs = min(c_s) / (n_runs * steps) * 1e9
+    print(f"  CPU time (whole simulate_batch call, packing included): batch-major {cb:.1f} ns per run-step, "
+          f"RATIO to the hand loop {cb / hand_cpu_ns:.2f}x; per-run kernel {cs:.1f} ns ({cs / hand_cpu_ns:.2f}x)")
     assert same, "batch-major weights differ from the per-run kernel's"
+
+
+def bench_loops(n_runs: int) -> None:
+    """``n_runs`` loops of paper_n5 (40 s at h = 1e-4 s; K_v, the Coulomb level and the
+    initial velocity swept as in bench_sim.py) through simulate_batch, 2 threads then 1."""
+    from fsnn_toolbox.sim import simulate_batch
+
+    base = load_scenario("paper_n5")
+    kvs = np.linspace(1.0, 4.0, 10)
+    fcs = np.linspace(5.0, 15.0, 10)
+    v0s = np.linspace(-0.5, 0.5, max(1, n_runs // 100))
+    runs = [base.with_overrides({"controller.kv": float(kv), "friction.fc": float(fc),
+                                 "friction.fs": float(fc), "initial.q_dot": float(v0)})
+            for kv in kvs for fc in fcs for v0 in v0s][:n_runs]
+    simulate_batch(runs[:2], threads=1)
+    out = {}
+    for th in (2, 1):
+        c0 = time.process_time()
+        t0 = time.perf_counter()
+        res = simulate_batch(runs, threads=th)
+        out[th] = (time.perf_counter() - t0, time.process_time() - c0, res.elapsed_s)
+    steps = base.time.n_steps
+    w2, c2, k2 = out[2]
+    w1, c1, k1 = out[1]
+    ok = sum(s_ == "ok" for s_ in res.status)
+    print(f"{len(runs)} loops of paper_n5 x {steps} steps (40 s at h = 1e-4 s), batch-major: "
+          f"2 threads {w2:.1f} s wall (kernel {k2:.1f} s, {c2 / w2:.2f} cores obtained; goal < 10 s on 2 "
+          f"free cores), 1 thread {w1:.1f} s (kernel {k1:.1f} s): second core x{k1 / k2:.2f} (goal >= 1.8x "
+          f"on a quiet machine); CPU per run-step {c2 / (len(runs) * steps) * 1e9:.1f} ns (2 threads), "
+          f"{c1 / (len(runs) * steps) * 1e9:.1f} ns (1 thread); {ok}/{len(runs)} runs ok; load average "
+          f"{os.getloadavg()[0]:.2f}")
 
 
 def main() -> None:
@@ -288,6 +347,8 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--batch", type=int, default=0, help="also time the batch-major kernel on this many runs")
     ap.add_argument("--scenarios", nargs="*", default=["paper_n5", "paper_n2"])
+    ap.add_argument("--loops", type=int, default=0,
+                    help="then time this many 40 s paper_n5 loops at h = 1e-4 s (1000: the issue's goal)")
     a = ap.parse_args()
     d = measure_dgemm()
     api = ", ".join(f"{b['internal_api']} {b['version']} {b['architecture']}" for b in d["blas"])
@@ -295,6 +356,8 @@ def main() -> None:
           f"{d['gflops']:.1f} GFlop/s; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     for name in a.scenarios:
         bench(name, a.repeat, a.batch, d["gflops"])
+    if a.loops:
+        bench_loops(a.loops)
 
 
 if __name__ == "__main__":

@@ -206,3 +206,19 @@ def test_comparison_can_fail():
                        batch_major=False)
     with pytest.raises(AssertionError):
         _same(a, b)
+
+
+def test_every_accumulator_bit_identical():
+    """All accumulators (the sweep's figures and the hunting ones included), not only the
+    metrics simulate_batch reports, through the one batch runner."""
+    from fsnn_toolbox.sim.batch import run_stacked, stack_runs
+
+    rng = np.random.default_rng(7)
+    base = _short(load_scenario("paper_n2"), 1.0, 1e-3).with_overrides(
+        {"metrics.last_window": 0.5, "metrics.first_window": 0.3})
+    packs = [pack_scenario(s) for s in _random_runs(rng, base, 12)]
+    a = run_stacked(stack_runs(packs), threads=1)
+    b = run_stacked(stack_runs(packs), threads=1, batch_major=False)
+    assert a.acc.tobytes() == b.acc.tobytes()
+    assert a.status.tobytes() == b.status.tobytes()
+    assert np.array(a.weights).tobytes() == np.array(b.weights).tobytes()
