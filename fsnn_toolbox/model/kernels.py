@@ -47,4 +47,4 @@ def basis_kernel_args(basis: FourierBasis | None) -> tuple[Any, ...]:
     """
     if basis is None:
         basis = FourierBasis((1,), ((-1.0, 1.0),), (1.0,))
-    return (*basis.kernel_args(), basis.work_size)
+    return (*basis.kernel_args(specialised=True), basis.work_size)

@@ -9,7 +9,7 @@ their loops here.  Three steps, each a public function:
 2. :func:`run_stacked` — **the kernel call**: stacked arrays in, per-run accumulators,
    status and final weights out (:class:`BatchRuns`).  This is the one place a batch
    kernel is called; a batch-major kernel plugs in here, with the same arguments and the
-   same outputs bit for bit;
+   same outputs bit for bit (:mod:`fsnn_toolbox.sim._batch`, used by default);
 3. :func:`run_families` — any sequence of packed runs: grouped into families (by
    :func:`family_key`), one :func:`run_stacked` per family, the outputs put back in the
    runs' order.
@@ -189,7 +189,8 @@ def stack_runs(packs: Sequence[Any]) -> StackedRuns:
         w0=stack("w0") if nw else np.zeros((n, 0)))
 
 
-def run_stacked(runs: StackedRuns, *, threads: int | None = None) -> BatchRuns:
+def run_stacked(runs: StackedRuns, *, threads: int | None = None,
+                batch_major: bool = True) -> BatchRuns:
     """Run a family of closed loops in one compiled call (parallel over runs).
 
     Parameters
@@ -198,6 +199,13 @@ def run_stacked(runs: StackedRuns, *, threads: int | None = None) -> BatchRuns:
         From :func:`stack_runs`.
     threads : int, optional
         numba threads for this call (restored afterwards); default numba's setting.
+    batch_major : bool
+        The runs the batch-major kernel takes (:mod:`fsnn_toolbox.sim._batch`: PD + FSNN or
+        cascade + FSNN, continuous or sampled, no model plant, one adaptation gain per run)
+        run through it, lanes over runs, with phi computed once per step when the FSNN inputs
+        are exogenous; the others (and a run that stops early) through the per-run kernel;
+        the outputs are the per-run kernel's bit for bit (default).  False: every run through
+        the per-run kernel.
 
     Returns
     -------
@@ -205,7 +213,7 @@ def run_stacked(runs: StackedRuns, *, threads: int | None = None) -> BatchRuns:
     """
     import numba
 
-    from . import _kernels as K
+    from . import _batch
 
     n = runs.n_runs
     w = runs.w0.copy()
@@ -216,9 +224,9 @@ def run_stacked(runs: StackedRuns, *, threads: int | None = None) -> BatchRuns:
         numba.set_num_threads(int(threads))
     try:
         t0 = _time.perf_counter()
-        K.closed_loop_batch(runs.pp, runs.fkind, runs.fp, runs.rkind, runs.rp, runs.dkind, runs.dp,
-                            runs.ckind, runs.cp, runs.lawp, runs.gains, runs.xsel, *runs.basis,
-                            runs.tb, runs.tf, runs.fx, runs.x0, w, acc, status)
+        _batch.run_batch(runs.pp, runs.fkind, runs.fp, runs.rkind, runs.rp, runs.dkind, runs.dp,
+                         runs.ckind, runs.cp, runs.lawp, runs.gains, runs.xsel, *runs.basis,
+                         runs.tb, runs.tf, runs.fx, runs.x0, w, acc, status, batch_major=batch_major)
         elapsed = _time.perf_counter() - t0
     finally:
         if threads is not None:
@@ -227,7 +235,8 @@ def run_stacked(runs: StackedRuns, *, threads: int | None = None) -> BatchRuns:
     return BatchRuns(acc=acc, status=status, weights=list(w), w_norm=w_norm, elapsed_s=elapsed)
 
 
-def run_families(packs: Sequence[Any], *, threads: int | None = None) -> BatchRuns:
+def run_families(packs: Sequence[Any], *, threads: int | None = None,
+                 batch_major: bool = True) -> BatchRuns:
     """Run any packed runs: one :func:`run_stacked` call per family, outputs in the runs' order.
 
     Parameters
@@ -236,6 +245,8 @@ def run_families(packs: Sequence[Any], *, threads: int | None = None) -> BatchRu
         From :func:`~fsnn_toolbox.sim.simulator.pack_scenario` (no model plants).
     threads : int, optional
         numba threads (see :func:`run_stacked`).
+    batch_major : bool
+        See :func:`run_stacked`.
 
     Returns
     -------
@@ -251,7 +262,7 @@ def run_families(packs: Sequence[Any], *, threads: int | None = None) -> BatchRu
     weights: list[np.ndarray] = [np.zeros(0)] * n
     elapsed = 0.0
     for idx in groups.values():
-        out = run_stacked(stack_runs([packs[j] for j in idx]), threads=threads)
+        out = run_stacked(stack_runs([packs[j] for j in idx]), threads=threads, batch_major=batch_major)
         ii = np.asarray(idx)
         acc[ii] = out.acc
         status[ii] = out.status

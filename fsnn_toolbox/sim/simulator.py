@@ -821,7 +821,7 @@ class BatchResult:
 
 
 def simulate_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
-                   allow_long: bool = False) -> BatchResult:
+                   allow_long: bool = False, batch_major: bool = True) -> BatchResult:
     """Run many closed loops in one compiled call (parallel over runs, no Python loop over
     time steps).
 
@@ -835,6 +835,12 @@ def simulate_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
         numba threads to use (default: numba's current setting).
     allow_long : bool
         Run even past :data:`MAX_STEPS` steps per run.
+
+    batch_major : bool
+        The runs it takes through the batch-major kernel (lanes over runs, phi shared when
+        the FSNN inputs are exogenous; bit-identical to the per-run kernel; see
+        :func:`fsnn_toolbox.sim.batch.run_stacked`), default; False: every run through the
+        per-run kernel.
 
     Returns
     -------
@@ -860,7 +866,7 @@ def simulate_batch(scenarios: Sequence[Scenario], *, threads: int | None = None,
         if k[2:] != k0[2:]:
             raise ParameterError(f"simulate_batch: scenario {s.name!r} has another FSNN basis/inputs "
                                  f"than {scenarios[0].name!r}")
-    out = run_stacked(stack_runs(packs), threads=threads)
+    out = run_stacked(stack_runs(packs), threads=threads, batch_major=batch_major)
     w = np.array(out.weights).reshape(len(packs), p0.w0.size)
     sums = [_summary(out.acc[i], w[i]) for i in range(len(packs))]
     metrics = {k: np.array([s[k] for s in sums]) for k in sums[0]}
