@@ -89,3 +89,23 @@ def test_kernel_modules_register_their_dependencies() -> None:
     assert {"model/_kernels.py", "sim/_kernels.py", "sim/layout.py"} <= deps
     deps = {Path(f).as_posix().split("fsnn_toolbox/")[-1] for f in _jitcache.dependencies("fsnn_toolbox.sim._kernels")}
     assert {"model/_kernels.py", "sim/layout.py"} <= deps
+
+
+def test_every_cached_kernel_module_guards_its_cache():
+    """A module with cached kernels that compile in other modules' code ends with guard_cache
+    (the one cache policy); the batch-major kernel once lacked it."""
+    import re
+    from pathlib import Path
+
+    import fsnn_toolbox
+
+    root = Path(fsnn_toolbox.__file__).parent
+    missing = []
+    for f in sorted(root.rglob("*.py")):
+        src = f.read_text()
+        if f.name == "_jitcache.py" or not re.search(r"cache=True|\"cache\": True", src):
+            continue
+        imports_kernels = re.search(r"from \.+(\w+\.)?_?kernels import|from \. import _kernels|import layout", src)
+        if imports_kernels and "guard_cache(__name__" not in src:
+            missing.append(str(f.relative_to(root)))
+    assert not missing, f"cached kernels without guard_cache: {missing}"

@@ -42,6 +42,7 @@ from typing import Any
 import numba as nb
 import numpy as np
 
+from .._jitcache import guard_cache
 from . import _kernels as K
 from . import layout as L
 
@@ -309,7 +310,7 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
             q = X[l, L.X_Q]
             v = X[l, L.X_V]
             if step % log_every == 0:
-                # the accumulators at a log instant: _loop_core's code
+                # the accumulators at a log instant: the single-run kernel's own accumulate
                 lam = cp[j, L.CP_LAM]
                 e = CL[l, L.CL_E]
                 dist = DS[l, 0]
@@ -318,40 +319,8 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
                 ilog = step // log_every
                 if ilog >= jb and ilog - jb < VTR.shape[1]:
                     VTR[l, ilog - jb] = v
-                a = acc[j]
-                a[L.ACC_SSE] += e * e
-                a[L.ACC_N] += 1.0
-                if t <= tf[L.TF_FIRST_END]:
-                    a[L.ACC_SSE_FIRST] += e * e
-                    a[L.ACC_N_FIRST] += 1.0
-                if t >= tf[L.TF_LAST_START]:
-                    a[L.ACC_SSE_LAST] += e * e
-                    a[L.ACC_N_LAST] += 1.0
-                    dfr = CL[l, L.CL_TAU_AD] - fr
-                    a[L.ACC_SSE_FRICTION_LAST] += dfr * dfr
-                    if abs(e) > a[L.ACC_MAX_E_LAST]:
-                        a[L.ACC_MAX_E_LAST] = abs(e)
-                    if abs(CL[l, L.CL_R]) > a[L.ACC_SUP_R_LAST]:
-                        a[L.ACC_SUP_R_LAST] = abs(CL[l, L.CL_R])
-                    if q < a[L.ACC_Q_MIN_LAST]:
-                        a[L.ACC_Q_MIN_LAST] = q
-                    if q > a[L.ACC_Q_MAX_LAST]:
-                        a[L.ACC_Q_MAX_LAST] = q
-                if abs(e) > a[L.ACC_MAX_E]:
-                    a[L.ACC_MAX_E] = abs(e)
-                a[L.ACC_SS_TAU] += tau * tau
-                if abs(tau) > a[L.ACC_MAX_TAU]:
-                    a[L.ACC_MAX_TAU] = abs(tau)
-                if v == 0.0:
-                    a[L.ACC_N_STUCK] += 1.0
-                if abs(v) > a[L.ACC_V_MAX]:
-                    a[L.ACC_V_MAX] = abs(v)
-                if t >= fx[j, L.FX_T_EPS]:
-                    d = abs(fr - CL[l, L.CL_TAU_AD] - dist
-                            + fx[j, L.FX_DJ] * (RS[l, 2] + lam * CL[l, L.CL_E_DOT])
-                            + fx[j, L.FX_DB] * (RS[l, 1] + lam * e))
-                    if d > a[L.ACC_EPS_REALISED]:
-                        a[L.ACC_EPS_REALISED] = d
+                K.accumulate(acc[j], tf, fx[j], t, q, v, e, CL[l, L.CL_E_DOT], CL[l, L.CL_R], tau,
+                             CL[l, L.CL_TAU_AD], fr, dist, RS[l, 1], RS[l, 2], lam)
             if step == n_steps:
                 continue
             if is_sample:
@@ -507,3 +476,6 @@ def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.nd
         acc[rest] = acc_r
         status[rest] = st_r
     return ok
+
+
+guard_cache(__name__, [K, L])

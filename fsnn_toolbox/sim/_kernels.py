@@ -755,6 +755,46 @@ def hunting_figures(acc, vtr, jb, log_every, h, t_last):  # pragma: no cover
     acc[L.ACC_SLIP_LAST] = t2
 
 
+@nb.njit(**_INLINE)
+def accumulate(acc, tf, fx, t, q, v, e, e_dot, r, tau, tau_ad, fr, dist, qd_dot, qd_ddot, lam):  # pragma: no cover
+    """Add one log instant to a run's figures (``acc``, named by ``layout.ACC_*``): the one
+    place the single-run and the batch-major kernels accumulate them."""
+    acc[L.ACC_SSE] += e * e
+    acc[L.ACC_N] += 1.0
+    if t <= tf[L.TF_FIRST_END]:
+        acc[L.ACC_SSE_FIRST] += e * e
+        acc[L.ACC_N_FIRST] += 1.0
+    if t >= tf[L.TF_LAST_START]:
+        acc[L.ACC_SSE_LAST] += e * e
+        acc[L.ACC_N_LAST] += 1.0
+        dfr = tau_ad - fr
+        acc[L.ACC_SSE_FRICTION_LAST] += dfr * dfr
+        if abs(e) > acc[L.ACC_MAX_E_LAST]:
+            acc[L.ACC_MAX_E_LAST] = abs(e)
+        if abs(r) > acc[L.ACC_SUP_R_LAST]:
+            acc[L.ACC_SUP_R_LAST] = abs(r)
+        if q < acc[L.ACC_Q_MIN_LAST]:
+            acc[L.ACC_Q_MIN_LAST] = q
+        if q > acc[L.ACC_Q_MAX_LAST]:
+            acc[L.ACC_Q_MAX_LAST] = q
+    if abs(e) > acc[L.ACC_MAX_E]:
+        acc[L.ACC_MAX_E] = abs(e)
+    acc[L.ACC_SS_TAU] += tau * tau
+    if abs(tau) > acc[L.ACC_MAX_TAU]:
+        acc[L.ACC_MAX_TAU] = abs(tau)
+    if v == 0.0:
+        acc[L.ACC_N_STUCK] += 1.0
+    if abs(v) > acc[L.ACC_V_MAX]:
+        acc[L.ACC_V_MAX] = abs(v)
+    if t >= fx[L.FX_T_EPS]:
+        # the torque error the r-loop sees: friction - FSNN - disturbance, and the
+        # partial inverse dynamics' mismatch (J - J_hat)(q_d'' + lam e') + (B - B_hat)(q_d' + lam e)
+        d = abs(torque_error(fr, tau_ad, dist, e, e_dot, qd_dot, qd_ddot, lam,
+                             fx[L.FX_DJ], fx[L.FX_DB]))
+        if d > acc[L.ACC_EPS_REALISED]:
+            acc[L.ACC_EPS_REALISED] = d
+
+
 @nb.njit(_nrt=False, **_JIT)
 def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
                center, omega, lo, hi, nh, form, jidx, jkind, jvs, work_size,
@@ -907,41 +947,8 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
             if ilog >= jb and ilog - jb < vtr.shape[0]:
                 vtr[ilog - jb] = v
             ilog += 1
-            acc[L.ACC_SSE] += e * e
-            acc[L.ACC_N] += 1.0
-            if t <= tf[L.TF_FIRST_END]:
-                acc[L.ACC_SSE_FIRST] += e * e
-                acc[L.ACC_N_FIRST] += 1.0
-            if t >= tf[L.TF_LAST_START]:
-                acc[L.ACC_SSE_LAST] += e * e
-                acc[L.ACC_N_LAST] += 1.0
-                dfr = cl[L.CL_TAU_AD] - fr
-                acc[L.ACC_SSE_FRICTION_LAST] += dfr * dfr
-                if abs(e) > acc[L.ACC_MAX_E_LAST]:
-                    acc[L.ACC_MAX_E_LAST] = abs(e)
-                if abs(cl[L.CL_R]) > acc[L.ACC_SUP_R_LAST]:
-                    acc[L.ACC_SUP_R_LAST] = abs(cl[L.CL_R])
-                if q < acc[L.ACC_Q_MIN_LAST]:
-                    acc[L.ACC_Q_MIN_LAST] = q
-                if q > acc[L.ACC_Q_MAX_LAST]:
-                    acc[L.ACC_Q_MAX_LAST] = q
-            if abs(e) > acc[L.ACC_MAX_E]:
-                acc[L.ACC_MAX_E] = abs(e)
-            tau = cl[L.CL_TAU]
-            acc[L.ACC_SS_TAU] += tau * tau
-            if abs(tau) > acc[L.ACC_MAX_TAU]:
-                acc[L.ACC_MAX_TAU] = abs(tau)
-            if v == 0.0:
-                acc[L.ACC_N_STUCK] += 1.0
-            if abs(v) > acc[L.ACC_V_MAX]:
-                acc[L.ACC_V_MAX] = abs(v)
-            if t >= fx[L.FX_T_EPS]:
-                # the torque error the r-loop sees: friction - FSNN - disturbance, and the
-                # partial inverse dynamics' mismatch (J - J_hat)(q_d'' + lam e') + (B - B_hat)(q_d' + lam e)
-                d = abs(torque_error(fr, cl[L.CL_TAU_AD], dist, e, cl[L.CL_E_DOT], rs[1], rs[2], lam,
-                                     fx[L.FX_DJ], fx[L.FX_DB]))
-                if d > acc[L.ACC_EPS_REALISED]:
-                    acc[L.ACC_EPS_REALISED] = d
+            accumulate(acc, tf, fx, t, q, v, e, cl[L.CL_E_DOT], cl[L.CL_R], cl[L.CL_TAU], cl[L.CL_TAU_AD],
+                       fr, dist, rs[1], rs[2], lam)
         if wlog_every > 0 and step % wlog_every == 0 and iw < wlog.shape[0]:
             for i in range(nw):
                 wlog[iw, i] = w[i]
