@@ -13,10 +13,17 @@ Constraints of the output: C99, only ``<math.h>`` and ``<stddef.h>``, no allocat
 (the scratch arrays are automatic variables of fixed size), no global mutable state
 (adaptive weights live in a caller-owned struct), every external name carries the
 prefix.
+
+The skeleton of each file (layout, functions, comments) is a Jinja template in
+``fsnn_toolbox/export/templates`` (``model.h.j2``, ``model.c.j2``, ``controller.h.j2``,
+``controller.c.j2``, shared macros in ``_c.j2``); every number reaches the C text through
+the emitters here (:class:`_Num`: the exact float literals of one precision), and the
+basis layout through :func:`_basis_context`.
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import re
@@ -190,14 +197,59 @@ def _comment(text: str) -> str:
     return text.replace("*/", "* /")
 
 
-def _array(num: _Num, cname: str, values: Sequence[float] | np.ndarray, names: Sequence[str] | None = None) -> list[str]:
-    lines = [f"static const {cname}[{len(values)}] = {{"]
-    for i, v in enumerate(values):
-        tail = "," if i + 1 < len(values) else ""
-        note = f"  /* {i}: {_comment(names[i])} */" if names is not None else ""
-        lines.append(f"    {num.lit(v)}{tail}{note}")
-    lines.append("};")
-    return lines
+def _chomp(text: str) -> str:
+    """A macro's lines without the last newline (the calling line supplies it)."""
+    return text[:-1] if text.endswith("\n") else text
+
+
+@functools.lru_cache(maxsize=2)
+def _templates(float32: bool) -> Any:
+    """The Jinja environment of the C skeletons (``export/templates``), with the numeric
+    emitters of one precision as filters."""
+    import jinja2
+
+    num = _Num(float32)
+    env = jinja2.Environment(
+        loader=jinja2.PackageLoader("fsnn_toolbox.export", "templates"),
+        autoescape=False,  # C, not HTML
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+    )
+    env.filters.update(lit=num.lit, paren=num.paren, fn=num.fn, repr=repr, comment=_comment,
+                       fmt=format, chomp=_chomp)
+    env.globals["version"] = __version__
+    return env
+
+
+def _render(template: str, float32: bool, **context: Any) -> str:
+    return str(_templates(bool(float32)).get_template(template).render(**context))
+
+
+def _basis_context(basis: FourierBasis, input_docs: Sequence[str]) -> dict[str, Any]:
+    """The basis layout the templates' ``basis_doc`` and ``features`` macros print: per
+    input its clip range, angle and place in the work array, per jump neuron its input."""
+    center, omega, lo, hi, nh, form, jidx, jkind, jvs = basis.kernel_args()
+    inputs = []
+    pos = 0
+    for i in range(basis.n_inputs):
+        n = int(nh[i])
+        k = 2 * n + (0 if form == 0 else 1)
+        inputs.append({"doc": input_docs[i], "lo": float(lo[i]), "hi": float(hi[i]),
+                       "center": float(center[i]), "omega": float(omega[i]), "n": n, "k": k,
+                       "pos": pos, "base": pos if form == 0 else pos + 1})
+        pos += k
+    nf = basis.n_fourier
+    jumps = [{"input": int(jidx[j]), "stribeck": int(jkind[j]) != 0, "vs": float(jvs[j]),
+              "neuron": nf + j} for j in range(jidx.shape[0])]
+    return {
+        "form": basis.form, "n_neurons": basis.n_neurons, "n_fourier": nf,
+        "n_jump": basis.n_neurons - nf, "names": list(basis.feature_names()),
+        "inputs": inputs, "jumps": jumps, "n_stribeck": int(np.sum(jkind == 1)),
+        "off": 1 if form == 0 else 0, "work_size": basis.work_size,
+        "max_harmonics": int(np.max(nh)),
+    }
 
 
 def feature_flops(basis: FourierBasis) -> tuple[int, dict[str, int]]:
@@ -228,120 +280,6 @@ def feature_flops(basis: FourierBasis) -> tuple[int, dict[str, int]]:
     return fl, {"sin": basis.n_inputs, "cos": basis.n_inputs, "exp": n_exp}
 
 
-def _features_function(basis: FourierBasis, num: _Num, p: str, input_docs: Sequence[str]) -> list[str]:
-    """The C body of ``PREFIX_features`` (mirrors ``phi_row`` step by step)."""
-    center, omega, lo, hi, nh, form, jidx, jkind, jvs = basis.kernel_args()
-    T = f"{p}_real"
-    off = 1 if form == 0 else 0
-    work_size = basis.work_size
-    L = [
-        f"void {p}_features(const {T} *x, {T} *phi)",
-        "{",
-        f"    {T} work[{work_size}];",
-        f"    {T} z, th, c1, s1, c, s, v;",
-        "    int a, k;",
-        "    int len = 1;",
-    ]
-    if int(np.max(nh)) > 1:
-        L += [f"    {T} cn;", "    int h;"]
-    L.append("    phi[0] = " + num.lit(1.0) + ";")
-    if off:
-        L.append(f"    phi[{off}] = " + num.lit(1.0) + ";  /* seed of the Kronecker product; phi[0] is the bias */")
-    pos = 0
-    for i in range(basis.n_inputs):
-        n = int(nh[i])
-        k_i = 2 * n + (0 if form == 0 else 1)
-        base = pos if form == 0 else pos + 1
-        L += [
-            f"    /* input {i}: {_comment(input_docs[i])} */",
-            f"    z = x[{i}];",
-            f"    if (z < {num.lit(lo[i])}) z = {num.lit(lo[i])};",
-            f"    else if (z > {num.lit(hi[i])}) z = {num.lit(hi[i])};",
-            f"    th = {num.lit(omega[i])} * (z - {num.paren(center[i])});",
-            f"    c1 = {num.fn('cos')}(th);",
-            f"    s1 = {num.fn('sin')}(th);",
-        ]
-        if form == 1:
-            L.append(f"    work[{pos}] = {num.lit(1.0)};")
-        L += [
-            "    c = c1;",
-            "    s = s1;",
-            f"    work[{base}] = c;",
-            f"    work[{base + 1}] = s;",
-        ]
-        if n > 1:
-            L += [
-                f"    for (h = 1; h < {n}; ++h) {{",
-                "        cn = c * c1 - s * s1;",
-                "        s = s * c1 + c * s1;",
-                "        c = cn;",
-                f"        work[{base} + 2 * h] = c;",
-                f"        work[{base} + 2 * h + 1] = s;",
-                "    }",
-            ]
-        L += [
-            "    /* Kronecker product with the factors so far, from the back (in place) */",
-            "    for (a = len - 1; a >= 0; --a) {",
-            f"        v = phi[{off} + a];",
-            f"        for (k = {k_i - 1}; k >= 0; --k) phi[{off} + a * {k_i} + k] = v * work[{pos} + k];",
-            "    }",
-            f"    len *= {k_i};",
-        ]
-        pos += k_i
-    nf = basis.n_fourier
-    if jidx.shape[0]:
-        L.append("    /* jump neurons, on the raw (unclipped) input, sign(0) = 0 */")
-        L.append("    {")
-        L.append(f"        {T} xv, sg;")
-        if int(np.sum(jkind == 1)):
-            L.append(f"        {T} q;")
-        for j in range(jidx.shape[0]):
-            L.append(f"        xv = x[{int(jidx[j])}];")
-            L.append(
-                f"        sg = xv > {num.lit(0.0)} ? {num.lit(1.0)} : (xv < {num.lit(0.0)} ? "
-                f"{num.lit(-1.0)} : {num.lit(0.0)});"
-            )
-            if int(jkind[j]) == 0:
-                L.append(f"        phi[{nf + j}] = sg;")
-            else:
-                L.append(f"        q = xv / {num.paren(jvs[j])};")
-                L.append(f"        phi[{nf + j}] = sg * {num.fn('exp')}(-q * q);")
-        L.append("    }")
-    L.append("}")
-    return L
-
-
-def _law_block(num: _Num, p: str, law: dict[str, Any], n: int, w: str, dt: str, indent: str) -> list[str]:
-    """One explicit-Euler step of ``W' = F (phi r - (sigma + kappa |r|) W)``, dead zone and
-    projection, as in the sim stage's ``_adapt``."""
-    L: list[str] = []
-    d0 = law["dead_zone"]
-    body_indent = indent
-    if d0 > 0:
-        L.append(f"{indent}if (!({num.fn('fabs')}(r) < {num.lit(d0)})) {{")
-        body_indent = indent + "    "
-    bi = body_indent
-    if law["sigma"] > 0 or law["kappa"] > 0:
-        L.append(f"{bi}{p}_real sig = {num.lit(law['sigma'])} + {num.lit(law['kappa'])} * {num.fn('fabs')}(r);")
-        L.append(f"{bi}for (i = 0; i < {n}; ++i) {w}[i] += {dt} * {num.lit(law['adaptation_gain'])} * "
-                 f"(phi[i] * r - sig * {w}[i]);")
-    else:
-        L.append(f"{bi}for (i = 0; i < {n}; ++i) {w}[i] += {dt} * {num.lit(law['adaptation_gain'])} * "
-                 f"(phi[i] * r);")
-    if law["w_max"] > 0:
-        L += [
-            f"{bi}{p}_real n2 = {num.lit(0.0)};",
-            f"{bi}for (i = 0; i < {n}; ++i) n2 += {w}[i] * {w}[i];",
-            f"{bi}if (n2 > {num.lit(law['w_max'])} * {num.lit(law['w_max'])}) {{",
-            f"{bi}    {p}_real f = {num.lit(law['w_max'])} / {num.fn('sqrt')}(n2);",
-            f"{bi}    for (i = 0; i < {n}; ++i) {w}[i] *= f;",
-            f"{bi}}}",
-        ]
-    if d0 > 0:
-        L.append(f"{indent}}}")
-    return L
-
-
 def _law_flops(law: dict[str, Any], n: int) -> int:
     per = 3 + (2 if (law["sigma"] > 0 or law["kappa"] > 0) else 0)
     fl = 1 + per * n  # dt * F once (loop invariant)
@@ -350,18 +288,6 @@ def _law_flops(law: dict[str, Any], n: int) -> int:
     if law["w_max"] > 0:
         fl += 2 * n + 1 + 1 + n  # norm, w_max^2, division, scaling (when it projects)
     return fl
-
-
-def _law_doc(law: dict[str, Any]) -> list[str]:
-    out = [
-        " *   W' = F (phi(x) r - (sigma + kappa |r|) W), integrated by one explicit-Euler step",
-        " *   W <- W + dt F (phi r - (sigma + kappa |r|) W) per call (the sim stage's rule), with",
-        f" *   F (adaptation_gain) = {law['adaptation_gain']!r}, sigma = {law['sigma']!r}, "
-        f"kappa = {law['kappa']!r},",
-        f" *   projection onto ||W|| <= w_max = {law['w_max']!r} (0: none), dead zone: no update",
-        f" *   while |r| < d0 = {law['dead_zone']!r} (0: none).",
-    ]
-    return out
 
 
 def _resolve_law(law: Any, sup_phi_norm_sq: float, owner: str) -> dict[str, Any]:
@@ -476,52 +402,6 @@ def _write_pair(out_dir: str | os.PathLike[str], name: str, header: str, source:
     return hp, cp
 
 
-def _preamble(what: str) -> list[str]:
-    return [
-        "/*",
-        f" * Generated by fsnn_toolbox {__version__} (fsnn export): {what}.",
-        " * C99, depends only on <math.h> and <stddef.h>; no allocation, no global mutable state.",
-        " * Do not edit: regenerate from the model file or the scenario.",
-        " */",
-    ]
-
-
-def _basis_doc(basis: FourierBasis, input_docs: Sequence[str]) -> list[str]:
-    center, omega, lo, hi, nh, form, jidx, jkind, jvs = basis.kernel_args()
-    L = [" * Inputs of the basis, in order (x[i]):"]
-    for i in range(basis.n_inputs):
-        L.append(f" *   x[{i}] = {_comment(input_docs[i])}")
-        L.append(f" *          domain [{float(lo[i])!r}, {float(hi[i])!r}], center {float(center[i])!r},")
-        L.append(f" *          base frequency w0 = {float(omega[i])!r} rad per input unit, N = {int(nh[i])} harmonics")
-    L += [
-        " * Outside its domain an input is CLIPPED to the nearest edge before the Fourier",
-        " * neurons see it (the series is periodic: unclipped it would wrap around), so the",
-        " * Fourier part is constant beyond the edges; the jump neurons see the raw input.",
-        " * A NaN input gives a NaN output.",
-        " *",
-        f" * Neurons: {basis.n_neurons} = {basis.n_fourier} Fourier ({basis.form} form)"
-        f" + {basis.n_neurons - basis.n_fourier} jump.",
-        " * Layout: with t_i = w0_i (clip(x_i) - center_i) and the factors",
-    ]
-    if basis.form == "product":
-        L += [
-            " *   F_i = [cos t_i, sin t_i, cos 2t_i, sin 2t_i, ..., sin N_i t_i],",
-            " *   phi = [1, kron(F_0, F_1, ...)]  (bias, then every product of one harmonic per",
-            " *   input; the first input varies slowest),",
-        ]
-    else:
-        L += [
-            " *   F_i = [1, cos t_i, sin t_i, ..., sin N_i t_i],",
-            " *   phi = kron(F_0, F_1, ...)  (the first input varies slowest; phi[0] = 1),",
-        ]
-    L.append(" *   then the jump neurons: sign(x_j), and for Stribeck ones sign(x_j) exp(-(x_j/v_s)^2).")
-    names = basis.feature_names()
-    if len(names) <= 64:
-        L.append(" * Neuron names: " + ", ".join(f"{k}:{_comment(nm)}" for k, nm in enumerate(names)))
-    L.append(" * Harmonics come from the angle-addition recurrence: one sin and one cos per input.")
-    return L
-
-
 # ---------------------------------------------------------------------------- model export
 def export_c(
     model: Any,
@@ -601,130 +481,14 @@ def export_c(
         flops["learn"] = flops["predict"] + _law_flops(law, nb)
         funcs += [f"{name}_weights_init", f"{name}_predict_w", f"{name}_learn"]
 
-    # ---------------------------------------------------------------- header
-    H = _preamble("FSNN friction compensator")
-    H += [
-        f"#ifndef {P}_H",
-        f"#define {P}_H",
-        "",
-        "#include <stddef.h>",
-        "",
-        "#ifdef __cplusplus",
-        'extern "C" {',
-        "#endif",
-        "",
-        "/*",
-        f" * y = W^T phi(x[0:{m}]) + c^T x[{m}:{m + p_lin}]: the model's output {_comment(tgt)}.",
-        f" * Columns of x, in order ({name.upper()}_N_COLUMNS = {m + p_lin}):",
-    ]
-    for i, d in enumerate(input_docs):
-        H.append(f" *   x[{i}] = {_comment(d)}  (basis input)")
-    for j, d in enumerate(lin_docs):
-        H.append(f" *   x[{m + j}] = {_comment(d)}  (linear term, coefficient {float(c[j])!r})")
-    H.append(" *")
-    H += _basis_doc(basis, input_docs)
-    H += [
-        " *",
-        f" * Precision: {num.t}. Cost per {name}_predict call: {flops['predict']} flops "
-        f"(+, *, /) and {trans['sin']} sin, {trans['cos']} cos, {trans['exp']} exp.",
-    ]
-    if law is not None:
-        H += [" *", " * Online law compiled into " + f"{name}_learn:"] + _law_doc(law)
-        H.append(f" *   {_comment(law['bound'])}")
-    H += [
-        " */",
-        "",
-        f"typedef {num.t} {T};",
-        "",
-        f"#define {P}_N_INPUTS {m}      /* basis inputs */",
-        f"#define {P}_N_LINEAR {p_lin}      /* linear regressors after them */",
-        f"#define {P}_N_COLUMNS {m + p_lin}     /* length of x */",
-        f"#define {P}_N_NEURONS {nb}    /* length of phi and of W */",
-        "",
-        "/* phi(x[0:N_INPUTS]) into phi[0:N_NEURONS]. */",
-        f"void {name}_features(const {T} *x, {T} *phi);",
-        "/* The fitted model at x[0:N_COLUMNS] (weights as compiled constants). */",
-        f"{T} {name}_predict(const {T} *x);",
-        "/* y[k] = predict(X + k N_COLUMNS) for k < n (X row-major). */",
-        f"void {name}_predict_batch(size_t n, const {T} *X, {T} *y);",
-    ]
-    if law is not None:
-        H += [
-            "",
-            f"#define {P}_ADAPTATION_GAIN {num.lit(law['adaptation_gain'])}",
-            f"#define {P}_SIGMA {num.lit(law['sigma'])}",
-            f"#define {P}_KAPPA {num.lit(law['kappa'])}",
-            f"#define {P}_W_MAX {num.lit(law['w_max'])}",
-            f"#define {P}_DEAD_ZONE {num.lit(law['dead_zone'])}",
-            "",
-            "/* Adaptive weights of the basis neurons, owned by the caller. */",
-            f"typedef struct {{ {T} w[{P}_N_NEURONS]; }} {name}_weights;",
-            "/* W = the fitted weights. */",
-            f"void {name}_weights_init({name}_weights *W);",
-            "/* The model at x with the weights W (linear coefficients as fitted). */",
-            f"{T} {name}_predict_w(const {name}_weights *W, const {T} *x);",
-            "/* Returns predict_w(W, x), then one step of the online law over dt seconds with",
-            " * the error signal r (the filtered tracking error e' + lambda e of a PD + FSNN",
-            " * controller, or y_measured - y_predicted for plain LMS with eta = F dt). */",
-            f"{T} {name}_learn({name}_weights *W, const {T} *x, {T} r, {T} dt);",
-        ]
-    H += ["", "#ifdef __cplusplus", "}", "#endif", "", f"#endif /* {P}_H */", ""]
-
-    # ---------------------------------------------------------------- source
-    S = _preamble("FSNN friction compensator")
-    S += [f'#include "{name}.h"', "", "#include <math.h>", ""]
-    S += _array(num, f"{T} {name}_W", w, basis.feature_names())
-    if p_lin:
-        S += _array(num, f"{T} {name}_C", c, list(linear))
-    S.append("")
-    S += _features_function(basis, num, name, input_docs)
-    S.append("")
-
-    def dot_lines(wexpr: str) -> list[str]:
-        L = [
-            f"    {T} phi[{nb}];",
-            f"    {T} y = {num.lit(0.0)};",
-            "    int i;",
-            f"    {name}_features(x, phi);",
-            f"    for (i = 0; i < {nb}; ++i) y += {wexpr}[i] * phi[i];",
-        ]
-        if p_lin:
-            L += [
-                "    {",
-                f"        {T} yl = {num.lit(0.0)};",
-                f"        for (i = 0; i < {p_lin}; ++i) yl += {name}_C[i] * x[{m} + i];",
-                "        y += yl;",
-                "    }",
-            ]
-        return L
-
-    S += [f"{T} {name}_predict(const {T} *x)", "{"] + dot_lines(f"{name}_W") + ["    return y;", "}", ""]
-    S += [
-        f"void {name}_predict_batch(size_t n, const {T} *X, {T} *y)",
-        "{",
-        "    size_t k;",
-        f"    for (k = 0; k < n; ++k) y[k] = {name}_predict(X + k * {m + p_lin});",
-        "}",
-    ]
-    if law is not None:
-        S += [
-            "",
-            f"void {name}_weights_init({name}_weights *W)",
-            "{",
-            "    int i;",
-            f"    for (i = 0; i < {nb}; ++i) W->w[i] = {name}_W[i];",
-            "}",
-            "",
-            f"{T} {name}_predict_w(const {name}_weights *W, const {T} *x)",
-            "{",
-        ]
-        S += dot_lines("W->w") + ["    return y;", "}", ""]
-        S += [f"{T} {name}_learn({name}_weights *W, const {T} *x, {T} r, {T} dt)", "{"]
-        S += dot_lines("W->w")
-        S += _law_block(num, name, law, nb, "W->w", "dt", "    ")
-        S += ["    return y;", "}"]
-    S.append("")
-    header, source = "\n".join(H), "\n".join(S)
+    ctx = dict(
+        name=name, P=P, T=T, real=num.t, m=m, p_lin=p_lin, nb=nb, law=law, flops=flops,
+        trans=trans, input_docs=input_docs, linear_docs=lin_docs, target_doc=tgt,
+        coefficients=[float(v) for v in c], weights=w, linear=list(linear),
+        basis=_basis_context(basis, input_docs),
+    )
+    header = _render("model.h.j2", num.float32, **ctx)
+    source = _render("model.c.j2", num.float32, **ctx)
     hp, cp = _write_pair(out_dir, name, header, source)
     info = {
         "target": target,
@@ -870,182 +634,18 @@ def export_controller_c(
         fl += ff + 2 * nb + 3 + 1 + _law_flops(law, nb)  # dot (4 partial sums), tau += W^T phi
     flops = {"step": fl}
 
-    kind_text = {
-        "pd": "PD on the filtered error: tau = K_v r",
-        "inverse_dynamics": "partial inverse dynamics + PD: tau = J_hat (q_d'' + lam e') + "
-                            "B_hat (q_d' + lam e) + K_v r",
-        "pd_fsnn": "PD + FSNN: tau = J_hat (q_d'' + lam e') + B_hat (q_d' + lam e) + W^T phi(x) + K_v r",
-    }[ctrl.kind]
-    H = _preamble(f"control law of scenario {_comment(sc.name)}")
-    H += [
-        f"#ifndef {P}_H",
-        f"#define {P}_H",
-        "",
-        "#ifdef __cplusplus",
-        'extern "C" {',
-        "#endif",
-        "",
-        "/*",
-        f" * {kind_text},",
-        " * with e = q_d - q [rad], e' = q_d' - q' [rad/s], r = e' + lam e [rad/s];",
-        f" * K_v = {kv!r} N m s/rad, lam = {lam!r} 1/s, J_hat = {jh!r} kg m^2, B_hat = {bh!r} N m s/rad.",
-    ]
-    if math.isfinite(tmax):
-        H.append(f" * The torque is saturated at +-{tmax!r} N m (the plant's torque limit).")
-    else:
-        H.append(" * No torque limit (the scenario's plant has none).")
     k_vel = kv if ctrl.kind == "pd" else kv + jh * lam
     factor = (k_vel + float(pk.pp[1])) * dt / float(pk.pp[0])
-    H += [
-        f" * Call {name}_step once per sample period {name.upper()}_SAMPLE_PERIOD = {dt!r} s",
-        f" * (the scenario's {'sample period' if pk.tb[1] == 2 else 'integration step h of its continuous-time controller'}).",
-    ]
-    if pk.tb[1] != 2:
-        H += [
-            " * The scenario simulates a continuous-time controller (its velocity feedback acts",
-            " * inside each step); run with a zero-order hold at this period it is the sampled loop.",
-        ]
-    H += [
-        f" * Sampled r-loop factor (K_v + J_hat lam + B) T / J = {factor:.4g} with the plant's J and B"
-        + (" (< 2: stable)." if factor < 2 else ": >= 2, the sampled loop is UNSTABLE at this period."),
-        " * Units: q rad, q_dot rad/s, q_d rad, q_d_dot rad/s, q_d_ddot rad/s^2, torque N m.",
-    ]
-    if basis is not None and law is not None:
-        H += [" *", " * FSNN:"] + _basis_doc(basis, input_docs)
-        H += [" *", " * Weight law, once per step after the torque is computed (W is in the state):"]
-        H += _law_doc(law)
-        H.append(f" *   with dt = {name.upper()}_SAMPLE_PERIOD; {_comment(law['bound'])}")
-        if initial_weights is not None:
-            H.append(" *   W starts from the weights given at export (see the .c file).")
-        else:
-            H.append(" *   W starts from zero, as in the simulator.")
-    H += [
-        f" * Cost per {name}_step call: {fl} flops (+, *, /) and {trans['sin']} sin, "
-        f"{trans['cos']} cos, {trans['exp']} exp.",
-        " */",
-        "",
-        f"typedef {num.t} {T};",
-        "",
-        f"#define {P}_SAMPLE_PERIOD {num.lit(dt)}  /* s */",
-        f"#define {P}_N_NEURONS {nb}",
-        f"#define {P}_KV {num.lit(kv)}",
-        f"#define {P}_LAMBDA {num.lit(lam)}",
-        "",
-        f"typedef struct {{ {T} q; {T} q_dot; }} {name}_measurement;  /* rad, rad/s */",
-        f"typedef struct {{ {T} q_d; {T} q_d_dot; {T} q_d_ddot; }} {name}_reference;  "
-        "/* rad, rad/s, rad/s^2 */",
-        "typedef struct {",
-    ]
-    if nb:
-        H.append(f"    {T} w[{nb}];      /* adaptive FSNN weights W (N m) */")
-    H += [
-        f"    {T} tau_pd;     /* last step: K_v r, N m */",
-        f"    {T} tau_fsnn;   /* last step: W^T phi(x) before the update, N m */",
-        f"    {T} r;          /* last step: r, rad/s */",
-        f"    {T} e;          /* last step: e, rad */",
-        f"    {T} e_dot;      /* last step: e', rad/s */",
-        f"    {T} k_velocity; /* last step: velocity-feedback gain inside tau (0 when saturated), N m s/rad */",
-        f"}} {name}_state;",
-        "",
-        "/* Initial state: W as exported, diagnostics zero. */",
-        f"void {name}_init({name}_state *s);",
-        "/* One controller sample: returns the torque (N m) and updates the state. */",
-        f"{T} {name}_step({name}_state *s, const {name}_measurement *m, const {name}_reference *ref);",
-        "",
-        "#ifdef __cplusplus",
-        "}",
-        "#endif",
-        "",
-        f"#endif /* {P}_H */",
-        "",
-    ]
-
-    S = _preamble(f"control law of scenario {_comment(sc.name)}")
-    S += [f'#include "{name}.h"', "", "#include <math.h>", ""]
-    if nb and basis is not None:
-        S += _array(num, f"{T} {name}_W0", w0, basis.feature_names())
-        S.append("")
-        S += _features_function(basis, num, name, input_docs)
-        S.append("")
-    S += [f"void {name}_init({name}_state *s)", "{"]
-    if nb:
-        S += ["    int i;", f"    for (i = 0; i < {nb}; ++i) s->w[i] = {name}_W0[i];"]
-    zero = num.lit(0.0)
-    S += [
-        f"    s->tau_pd = {zero};", f"    s->tau_fsnn = {zero};", f"    s->r = {zero};",
-        f"    s->e = {zero};", f"    s->e_dot = {zero};", f"    s->k_velocity = {zero};", "}", "",
-        f"{T} {name}_step({name}_state *s, const {name}_measurement *m, const {name}_reference *ref)",
-        "{",
-        f"    const {T} lam = {num.lit(lam)};",
-        f"    const {T} kv = {num.lit(kv)};",
-        f"    {T} e = ref->q_d - m->q;",
-        f"    {T} ed = ref->q_d_dot - m->q_dot;",
-        f"    {T} r = ed + lam * e;",
-        f"    {T} tau_pd = kv * r;",
-        f"    {T} tau_ad = {zero};",
-        f"    {T} k = kv;",
-        f"    {T} tau;",
-    ]
-    if ctrl.kind == "pd":
-        S.append("    tau = tau_pd;")
-    else:
-        S += [
-            f"    tau = {num.lit(jh)} * (ref->q_d_ddot + lam * ed) + {num.lit(bh)} * (ref->q_d_dot + lam * e)"
-            " + tau_pd;",
-            f"    k = kv + {num.lit(jh)} * lam;",
-        ]
-    if nb and law is not None:
-        S += [
-            "    {",
-            f"        {T} xin[{len(inputs)}];",
-            f"        {T} phi[{nb}];",
-            "        int i;",
-        ]
-        for i, nm in enumerate(inputs):
-            S.append(f"        xin[{i}] = {_SIGNAL_EXPR[nm]};")
-        S += [
-            f"        {name}_features(xin, phi);",
-        ]
-        # four partial sums in the order of the sim stage's control_law (bit-identical tau)
-        n4 = nb - nb % 4
-        S += [
-            "        {",
-            f"            {T} s0 = {num.lit(0.0)}, s1 = {num.lit(0.0)}, s2 = {num.lit(0.0)}, s3 = {num.lit(0.0)};",
-            f"            for (i = 0; i < {n4}; i += 4) {{",
-            "                s0 += s->w[i] * phi[i];",
-            "                s1 += s->w[i + 1] * phi[i + 1];",
-            "                s2 += s->w[i + 2] * phi[i + 2];",
-            "                s3 += s->w[i + 3] * phi[i + 3];",
-            "            }",
-            f"            for (i = {n4}; i < {nb}; ++i) s0 += s->w[i] * phi[i];",
-            "            tau_ad = (s0 + s1) + (s2 + s3);",
-            "        }",
-            "        tau += tau_ad;",
-        ]
-        S += _law_block(num, name, law, nb, "s->w", num.lit(dt), "        ")
-        S.append("    }")
-    if math.isfinite(tmax):
-        S += [
-            f"    if (tau > {num.lit(tmax)}) {{",
-            f"        tau = {num.lit(tmax)};",
-            f"        k = {zero};",
-            f"    }} else if (tau < {num.lit(-tmax)}) {{",
-            f"        tau = {num.lit(-tmax)};",
-            f"        k = {zero};",
-            "    }",
-        ]
-    S += [
-        "    s->tau_pd = tau_pd;",
-        "    s->tau_fsnn = tau_ad;",
-        "    s->r = r;",
-        "    s->e = e;",
-        "    s->e_dot = ed;",
-        "    s->k_velocity = k;",
-        "    return tau;",
-        "}",
-        "",
-    ]
-    header, source = "\n".join(H), "\n".join(S)
+    ctx = dict(
+        name=name, P=P, T=T, real=num.t, scenario=sc.name, kind=ctrl.kind, kv=kv, lam=lam,
+        j_hat=jh, b_hat=bh, torque_limit=tmax if math.isfinite(tmax) else None, dt=dt,
+        sampled=bool(pk.tb[1] == 2), factor=factor, nb=nb, law=law, flops=flops, trans=trans,
+        initial_weights=initial_weights is not None, initial=w0, inputs=inputs,
+        input_exprs=[_SIGNAL_EXPR[nm] for nm in inputs],
+        basis=_basis_context(basis, input_docs) if basis is not None else None,
+    )
+    header = _render("controller.h.j2", num.float32, **ctx)
+    source = _render("controller.c.j2", num.float32, **ctx)
     hp, cp = _write_pair(out_dir, name, header, source)
     info = {
         "scenario": sc.name,
