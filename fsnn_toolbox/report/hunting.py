@@ -72,13 +72,11 @@ def hunting_section(scenario: Any, *, model_file: Any = None, prefix: str = "fig
         escaped text, the table and the inline SVG figure; ``check`` is
         :meth:`HuntingCheck.to_dict`.
     """
-    from markupsafe import escape as _escape
+    from markupsafe import Markup
 
     from ..design.hunting import hunting_check
     from ..sim.hunting import hunting
-
-    def esc(x: Any) -> str:
-        return str(_escape(x))
+    from .render import _render_fragment
 
     chk = hunting_check(scenario, model_file=model_file, simulate=False)
     hr, res = hunting(scenario)
@@ -102,23 +100,22 @@ def hunting_section(scenario: Any, *, model_file: Any = None, prefix: str = "fig
     ]
     c = scenario.controller
     gains = ", ".join(f"{k} = {getattr(c, k):g}" for k in ("kp", "kd", "ki") if getattr(c, k))
-    parts = [f"<p>{esc(f'Scenario {scenario.name}: controller {c.kind} ({gains}); {hr.reason}. ')}"
-             f"{esc(chk.expectation[0].upper() + chk.expectation[1:] + '.')} "
-             f"{esc('' if chk.df_agrees is None else 'The describing function ' + ('agrees' if chk.df_agrees else 'does not agree') + ' with the simulation.')}"
-             "</p>",
-             '<table class="hunting"><thead><tr><th>source</th><th>hunting</th><th>amplitude</th>'
-             "<th>slip interval [s]</th><th>period [s]</th></tr></thead><tbody>"]
-    for r in rows:
-        parts.append("<tr>" + "".join(f"<td>{esc(_fmt(r[k]))}</td>" for k in
-                                        ("source", "hunting", "amplitude", "slip_interval_s", "period_s")) + "</tr>")
-    parts.append("</tbody></table>")
-    parts.append(f"<p class=\"note\">{esc('Friction for the predictions: ' + chk.friction_source + '. ')}"
-                 f"{esc('Transient discarded: ' + _fmt(hr.transient_s) + ' s of ' + _fmt(hr.duration_s) + ' s; ')}"
-                 f"{esc('stuck ' + _fmt(None if hr.stick_fraction is None else 100 * hr.stick_fraction, 3) + ' % of the time. ')}"
-                 + esc("The describing function of a static friction curve misses the cycle: it is made "
-                       "by sticking, where the friction is not a function of the velocity.")
-                 + "".join(esc(" " + n + ".") for n in chk.notes) + "</p>")
+    intro = (f"Scenario {scenario.name}: controller {c.kind} ({gains}); {hr.reason}. "
+             + chk.expectation[0].upper() + chk.expectation[1:] + ". "
+             + ("" if chk.df_agrees is None else "The describing function "
+                + ("agrees" if chk.df_agrees else "does not agree") + " with the simulation."))
+    note = ("Friction for the predictions: " + chk.friction_source + ". "
+            + "Transient discarded: " + _fmt(hr.transient_s) + " s of " + _fmt(hr.duration_s) + " s; "
+            + "stuck " + _fmt(None if hr.stick_fraction is None else 100 * hr.stick_fraction, 3)
+            + " % of the time. "
+            + "The describing function of a static friction curve misses the cycle: it is made "
+              "by sticking, where the friction is not a function of the velocity."
+            + "".join(" " + n + "." for n in chk.notes))
     f = _figure(res, hr, prefix)
-    parts.append(f'<figure id="{esc(f.id)}">{f.svg}<figcaption>{esc(f.caption)}</figcaption></figure>')
-    return {"title": f"Hunting: {scenario.name}", "html": "\n".join(parts), "table": rows,
+    html = _render_fragment(
+        "hunting.html.j2", intro=intro, note=note,
+        rows=[[_fmt(r[k]) for k in ("source", "hunting", "amplitude", "slip_interval_s", "period_s")]
+              for r in rows],
+        figure={"id": f.id, "svg": Markup(f.svg), "caption": f.caption})
+    return {"title": f"Hunting: {scenario.name}", "html": html, "table": rows,
             "check": chk.to_dict()}

@@ -51,19 +51,15 @@ def _fmt(x: Any, nd: int = 4) -> str:
     return "–" if isinstance(x, float) and not math.isfinite(x) else fmt(x, nd)
 
 
-def _table(head: list[str], rows: list[dict[str, Any]], keys: tuple[str, ...]) -> str:
-    """An escaped HTML table of ``rows`` (columns ``keys`` under the headings ``head``)."""
-    from markupsafe import escape
-
-    h = "".join(f"<th>{escape(x)}</th>" for x in head)
-    body = "".join("<tr>" + "".join(f"<td>{escape(_fmt(r[k]))}</td>" for k in keys) + "</tr>" for r in rows)
-    return f'<table class="machine"><thead><tr>{h}</tr></thead><tbody>{body}</tbody></table>'
+def _cells(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[list[str]]:
+    """The formatted cells of a table (columns ``keys``) for the template's ``grid``."""
+    return [[_fmt(r[k]) for k in keys] for r in rows]
 
 
-def _fig_html(fg: Figure) -> str:
-    from markupsafe import escape
+def _fig(fg: Figure) -> dict[str, Any]:
+    from markupsafe import Markup
 
-    return f'<figure id="{escape(fg.id)}">{fg.svg}<figcaption>{escape(fg.caption)}</figcaption></figure>'
+    return {"id": fg.id, "svg": Markup(fg.svg), "caption": fg.caption}
 
 
 def _load(path: Path, model_file: Path | None) -> Any:
@@ -243,15 +239,11 @@ def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]]
         ``{"title", "html" (escaped), "replay": rows, "twin": rows, "gains": dict or None,
         "warm_faster": bool or None}``.
     """
-    from markupsafe import escape as _escape
-
     from ..sim import simulate
     from ..sim.convergence import reference_period
+    from .render import _render_fragment
 
-    def esc(x: Any) -> str:
-        return str(_escape(x))
-
-    parts: list[str] = []
+    ctx: dict[str, Any] = {"replay_rows": [], "gains_rows": None, "twin_rows": []}
     out: dict[str, Any] = {"title": "The identified machine in closed loop", "replay": [], "twin": [],
                            "gains": None, "warm_faster": None}
     runs: list[tuple[str, Any]] = []
@@ -275,20 +267,14 @@ def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]]
             "rest_pct": (pdir.get("rest") or {}).get("rel_error_pct"),
             "position_rms": q.get("rms"), "position_rel_pct": q.get("rel_error_pct")})
     if out["replay"]:
-        parts.append("<h3>Replay of the logged loop</h3>")
-        parts.append(f"<p>{esc('The logged run, simulated with its own reference, the drive controller and each plant; the simulated drive force and position against the measured ones (relative error = 100 ||sim - measured|| / ||measured||; per direction of the reference velocity, rest below 1 % of its largest value).')}</p>")
-        parts.append(_table(["plant", "force rel. error [%]", "force RMS", "+ [%]", "− [%]", "rest [%]",
-                             "position RMS", "status"], out["replay"],
-                            ("label", "force_rel_pct", "force_rms", "plus_pct", "minus_pct", "rest_pct",
-                             "position_rms", "status")))
-        parts.append(_fig_html(_replay_figure(runs, prefix)))
+        ctx["replay_rows"] = _cells(out["replay"], ("label", "force_rel_pct", "force_rms", "plus_pct",
+                                                    "minus_pct", "rest_pct", "position_rms", "status"))
+        ctx["replay_figure"] = _fig(_replay_figure(runs, prefix))
     if first_sc is not None and first_sc.controller.kind in ("cascade", "cascade_fsnn"):
         out["gains"] = _gains(first_sc, runs[0][1])
         g = out["gains"]
-        parts.append("<h3>The drive's gains, design-checked</h3>")
-        parts.append(f"<p>{esc(g['text'])}</p>")
-        parts.append(_table(["check", "passed", "value", "limit", "detail"], g["checks"],
-                            ("name", "passed", "value", "limit", "detail")))
+        ctx["gains_text"] = g["text"]
+        ctx["gains_rows"] = _cells(g["checks"], ("name", "passed", "value", "limit", "detail"))
     rows: list[dict[str, Any]] = []
     for label, path in twin:
         sc = _load(path, model_file)
@@ -319,22 +305,27 @@ def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]]
             out["common_level"] = level
         for r in rows:
             r.setdefault("t_common_level", math.nan)
-        parts.append("<h3>Compensation study on the identified twin</h3>")
-        parts.append(f"<p>{esc('The fitted model as the plant; the drive controller alone and with an FSNN compensator (frozen at the fitted weights, online from zero, online warm-started from the fit). Converged error: the RMS error of the last reference period; reached at the start of the first period from which every later one stays within ' + format(100 * CONVERGED_TOLERANCE, 'g') + ' % of it. Warm start against zero: the time each needs to get, for good, below the common level ' + format(100 * CONVERGED_TOLERANCE, 'g') + ' % above the worse of their two converged errors' + ('' if not math.isfinite(level) else ' (' + _fmt(level) + ')') + '.')}"
-                     + ("" if out["warm_faster"] is None else esc(
-                         " The warm-started FSNN reaches its converged error "
-                         + ("faster than" if out["warm_faster"] else "not faster than")
-                         + " the one started from zero.")) + "</p>")
-        parts.append(_table(["run", "compensation", "RMS e, first period", "RMS e, last period",
-                             "converged error reached [s]", "below the common level [s]",
-                             "weights settle [s]", "status"], rows,
-                            ("label", "what", "rms_first", "rms_last", "t_converged", "t_common_level",
-                             "weights_settle_s", "status")))
-        parts.append(_fig_html(_twin_figure(rows, prefix)))
+        tol = format(100 * CONVERGED_TOLERANCE, "g")
+        ctx["twin_text"] = (
+            "The fitted model as the plant; the drive controller alone and with an FSNN compensator "
+            "(frozen at the fitted weights, online from zero, online warm-started from the fit). "
+            "Converged error: the RMS error of the last reference period; reached at the start of the "
+            f"first period from which every later one stays within {tol} % of it. Warm start against "
+            "zero: the time each needs to get, for good, below the common level "
+            f"{tol} % above the worse of their two converged errors"
+            + ("" if not math.isfinite(level) else " (" + _fmt(level) + ")") + "."
+            + ("" if out["warm_faster"] is None else
+               " The warm-started FSNN reaches its converged error "
+               + ("faster than" if out["warm_faster"] else "not faster than")
+               + " the one started from zero."))
+        ctx["twin_rows"] = _cells(rows, ("label", "what", "rms_first", "rms_last", "t_converged",
+                                         "t_common_level", "weights_settle_s", "status"))
+        ctx["twin_figure"] = _fig(_twin_figure(rows, prefix))
         for r in rows:
             r["period_rms"] = r["period_rms"].tolist()
     out["twin"] = rows
-    out["html"] = "\n".join(parts)
+    html = _render_fragment("machine.html.j2", **ctx)
+    out["html"] = html[:-1] if html.endswith("\n") else html  # the last line's newline
     return out
 
 

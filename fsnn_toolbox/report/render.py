@@ -8,6 +8,7 @@ written atomically (:mod:`fsnn_toolbox._files`).
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import time
@@ -53,6 +54,7 @@ def fmt(x: Any, digits: int = 4) -> str:
     return f"{v:.{digits}g}".replace("-", "−")
 
 
+@functools.lru_cache(maxsize=1)
 def _env() -> Any:
     import jinja2
 
@@ -69,6 +71,17 @@ def _env() -> Any:
     env.filters["num"] = fmt
     env.filters["fit_note"] = fit_note
     return env
+
+
+def _render_fragment(template: str, **context: Any) -> str:
+    """A section's HTML from its template (autoescaped; mark SVG with ``Markup``)."""
+    return str(_env().get_template(template).render(**context))
+
+
+def _grid(cls: str, head: Sequence[str], rows: Sequence[Sequence[Any]], sep: str = "") -> str:
+    """One table by the templates' ``grid`` macro: ``head`` and already formatted ``rows``
+    (escaped there), ``sep`` between ``<tbody>``, the rows and ``</tbody>``."""
+    return str(_env().get_template("_tables.j2").module.grid(cls, list(head), [list(r) for r in rows], sep))
 
 
 def render_html(study: Any, figures: Sequence[Any], *, inline_svg: bool = True) -> str:

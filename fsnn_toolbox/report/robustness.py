@@ -166,10 +166,9 @@ def robustness_section(summary: Any, runs: Any = None, *, prefix: str = "fig-rob
         tables and inline SVG figures, ready to insert; ``table`` is the headline figures as
         rows ``{"quantity", "value", "unit"}``.
     """
-    from markupsafe import escape as _escape
+    from markupsafe import Markup
 
-    def escape(x: Any) -> str:
-        return str(_escape(x))
+    from .render import _render_fragment
 
     s = summary
     rows = [
@@ -192,46 +191,27 @@ def robustness_section(summary: Any, runs: Any = None, *, prefix: str = "fig-rob
         spec.append(f"max |e| after learning <= {s.e_max:g} rad")
     if math.isfinite(s.rms_e_max):
         spec.append(f"RMS e after learning <= {s.rms_e_max:g} rad")
-    parts = [f"<p>{escape(f'Sweep {s.name}: {s.n_runs} closed loops over ' + ', '.join(s.parameters) + '. ')}"
-             f"{escape('Spec: ' + (' and '.join(spec) or 'no divergence') + '. ')}"
-             f"{escape(f'{_pct(s.fraction_meeting_spec)} of the runs meet it; {s.n_diverged} diverged; ')}"
-             f"{escape(f'the simulated sup |r| after learning stayed inside the computed Lyapunov bound in {_pct(s.fraction_bound_held)} of the runs.')}</p>"]
-    parts.append('<table class="robustness-summary"><thead><tr><th>quantity</th><th>value</th>'
-                 "<th>unit</th></tr></thead><tbody>")
-    for r in rows:
-        v = _pct(r["value"]) if r["unit"] == "fraction" else _fmt(r["value"])
-        u = "" if r["unit"] == "fraction" else r["unit"]
-        parts.append(f"<tr><td>{escape(r['quantity'])}</td><td>{escape(v)}</td><td>{escape(u)}</td></tr>")
-    parts.append("</tbody></table>")
+    intro = (f"Sweep {s.name}: {s.n_runs} closed loops over " + ", ".join(s.parameters) + ". "
+             + "Spec: " + (" and ".join(spec) or "no divergence") + ". "
+             + f"{_pct(s.fraction_meeting_spec)} of the runs meet it; {s.n_diverged} diverged; "
+             + "the simulated sup |r| after learning stayed inside the computed Lyapunov bound in "
+             + f"{_pct(s.fraction_bound_held)} of the runs.")
     reg = s.region
-    parts.append("<h3>Where the computed bounds hold</h3>"
-                 '<table class="robustness-region"><thead><tr><th></th><th>inside the bound</th>'
-                 "<th>outside the bound</th><th>meets spec</th><th>misses spec</th></tr></thead><tbody>")
-    for key, label in (("design_ok", "computed e_bound meets e_max"),
-                       ("design_not_ok", "computed e_bound misses e_max")):
-        c = reg[key]
-        parts.append(f"<tr><td>{escape(label)}</td><td>{c['inside_bound']}</td><td>{c['outside_bound']}</td>"
-                     f"<td>{c['meets_spec']}</td><td>{c['misses_spec']}</td></tr>")
-    parts.append("</tbody></table>")
-    parts.append(f"<h3>{escape(f'Sensitivity of {s.target}')}</h3>"
-                 '<table class="robustness-sensitivity"><thead><tr><th>parameter</th>'
-                 "<th>Spearman rank correlation</th></tr></thead><tbody>")
-    for r in s.sensitivity:
-        parts.append(f"<tr><td>{escape(r['parameter'])}</td><td>{escape(_fmt(r['spearman']))}</td></tr>")
-    parts.append("</tbody></table>")
-    parts.append("<h3>Worst cases</h3>"
-                 '<table class="robustness-worst"><thead><tr><th>run</th>'
-                 + "".join(f"<th>{escape(k)}</th>" for k in s.parameters)
-                 + f"<th>{escape(s.target)}</th><th>sup |r|</th><th>r_bound</th><th>status</th></tr></thead><tbody>")
-    for w in s.worst:
-        parts.append("<tr><td>" + escape(str(w["run"])) + "</td>"
-                     + "".join(f"<td>{escape(_fmt(w[k]))}</td>" for k in s.parameters)
-                     + f"<td>{escape(_fmt(w['target']))}</td><td>{escape(_fmt(w['sup_r_last']))}</td>"
-                     f"<td>{escape(_fmt(w['r_bound']))}</td><td>{escape(w['status'])}</td></tr>")
-    parts.append("</tbody></table>")
-    for f in robustness_figures(s, runs, prefix=prefix):
-        parts.append(f'<figure id="{escape(f.id)}">{f.svg}<figcaption>{escape(f.caption)}</figcaption></figure>')
-    return {"title": f"Robustness: sweep {s.name}", "html": "\n".join(parts), "table": rows}
+    html = _render_fragment(
+        "robustness.html.j2", intro=intro, target=s.target, parameters=list(s.parameters),
+        summary_rows=[(r["quantity"], _pct(r["value"]) if r["unit"] == "fraction" else _fmt(r["value"]),
+                       "" if r["unit"] == "fraction" else r["unit"]) for r in rows],
+        region_rows=[(label, reg[key]["inside_bound"], reg[key]["outside_bound"], reg[key]["meets_spec"],
+                      reg[key]["misses_spec"])
+                     for key, label in (("design_ok", "computed e_bound meets e_max"),
+                                        ("design_not_ok", "computed e_bound misses e_max"))],
+        sensitivity_rows=[(r["parameter"], _fmt(r["spearman"])) for r in s.sensitivity],
+        worst_rows=[(str(w["run"]), *(_fmt(w[k]) for k in s.parameters), _fmt(w["target"]),
+                     _fmt(w["sup_r_last"]), _fmt(w["r_bound"]), w["status"]) for w in s.worst],
+        figures=[{"id": f.id, "svg": Markup(f.svg), "caption": f.caption}
+                 for f in robustness_figures(s, runs, prefix=prefix)],
+    )
+    return {"title": f"Robustness: sweep {s.name}", "html": html, "table": rows}
 
 
 def robustness_section_from_folder(folder: Any, *, prefix: str = "fig-robustness") -> dict[str, Any]:
