@@ -55,6 +55,8 @@ _API: dict[str, str] = {
     "FitResult": "model.workflow",
     "PredictResult": "model.workflow",
     "fit_log": "model.workflow",
+    "fit_dataset": "model.workflow",
+    "load_fit_data": "model.workflow",
     "predict_log": "model.workflow",
     # sim stage
     "FrictionModel": "sim",

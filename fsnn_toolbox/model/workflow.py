@@ -20,7 +20,7 @@ from .lr import LearningRateBounds
 from .metrics import FitMetrics, fit_metrics, residual_autocorrelation
 from .modelfile import SavedModel, load_model, model_to_dict
 
-__all__ = ["FitResult", "PredictResult", "fit_log", "predict_log"]
+__all__ = ["FitResult", "PredictResult", "fit_log", "fit_dataset", "load_fit_data", "predict_log"]
 
 
 @short_repr("target", "inputs", "linear", "n_estimation", "n_validation", "rel_error_est=estimation.relative_error_percent", "rel_error_val=validation.relative_error_percent")
@@ -46,7 +46,8 @@ class FitResult:
     lr_bounds : LearningRateBounds
         Learning-rate bounds of the basis on the estimation data.
     dataset : Dataset
-        The loaded log (after exclusion), for plots.
+        The loaded log after the exclusions (with any further columns loaded beside the
+        fit's, see :func:`load_fit_data`): what the report plots.
     n_estimation, n_validation, n_excluded : int
         Rows in each part, and rows dropped by ``exclude_transitions`` and ``exclude_below``.
     data_sha256 : str
@@ -249,6 +250,19 @@ def fit_log(
         The delta rule diverged.
     """
     inputs, linear = list(inputs), list(linear)
+    _check_fit_columns(target, inputs, linear, jump)
+    ds = load_fit_data(path, target=target, inputs=inputs, linear=linear, time=time,
+                       position=position, cutoff=cutoff, edge=edge, decimate=decimate, units=units)
+    return _fit_loaded(
+        ds, path, position, target=target, inputs=inputs, linear=linear, valid_fraction=valid_fraction,
+        exclude_below=exclude_below, exclude_column=exclude_column,
+        exclude_transitions=exclude_transitions, stick_velocity=stick_velocity,
+        n_harmonics=n_harmonics, form=form, method=method, jump=jump, jump_kind=jump_kind,
+        ridge=ridge, learning_rate=learning_rate, learning_rate_fraction=learning_rate_fraction,
+        epochs=epochs, random_state=random_state, **estimator_params)
+
+
+def _check_fit_columns(target: str, inputs: list[str], linear: list[str], jump: Sequence[str]) -> None:
     if not inputs:
         raise ParameterError("fit needs at least one basis input (--input)")
     dup = sorted({c for c in inputs + linear if (inputs + linear).count(c) > 1})
@@ -259,6 +273,49 @@ def fit_log(
     for j in jump:
         if j not in inputs:
             raise ParameterError(f"jump column {j!r} is not one of the inputs {inputs}")
+
+
+def load_fit_data(
+    path: str | os.PathLike[str],
+    *,
+    target: str,
+    inputs: Sequence[str],
+    linear: Sequence[str] = (),
+    time: str | None = None,
+    position: str | None = None,
+    cutoff: float | None = None,
+    edge: int | None = None,
+    decimate: int = 1,
+    units: dict[str, str] | None = None,
+    extra_columns: Sequence[str] = (),
+) -> Dataset:
+    """Load a log the way :func:`fit_log` does, once, for :func:`fit_dataset`.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV log.
+    target, inputs, linear
+        The fit's columns (``velocity`` and ``acceleration`` are derived when ``time`` and
+        ``position`` are given).
+    time, position, cutoff, edge, decimate, units
+        As :func:`fsnn_toolbox.data.load_log`.
+    extra_columns : sequence of str
+        Further columns loaded beside the fit's (a true-friction column for plots, a
+        velocity axis); they may be constant and are not used by the fit.
+
+    Returns
+    -------
+    Dataset
+        The whole loaded log (nothing excluded yet); the fit's inputs and the position
+        must vary (the inputs are checked again by :func:`fit_dataset`).
+
+    Raises
+    ------
+    DatasetError
+        The log cannot be used (names the file, column, line).
+    """
+    inputs, linear = list(inputs), list(linear)
     derived = time is not None and position is not None
     wanted = [c for c in DERIVED_NAMES if c in inputs + linear + [target]]
     if wanted and not derived:
@@ -269,9 +326,10 @@ def fit_log(
                 f"{path}: column {missing[0]!r} is derived only when --time and --position are given"
             )
     need = _needed_source([target, *inputs, *linear], derived)
-    ds = load_log(
+    extra = [c for c in _needed_source(list(extra_columns), derived) if c not in need]
+    return load_log(
         path,
-        columns=need,
+        columns=need + extra,
         time=time,
         position=position,
         cutoff=cutoff,
@@ -280,6 +338,98 @@ def fit_log(
         units=units,
         must_vary=_needed_source(inputs, derived) + ([position] if position else []),
     )
+
+
+def fit_dataset(
+    dataset: Dataset,
+    *,
+    target: str,
+    inputs: Sequence[str],
+    linear: Sequence[str] = (),
+    position: str | None = None,
+    valid_fraction: float = 0.2,
+    exclude_below: float | None = None,
+    exclude_column: str | None = None,
+    exclude_transitions: float | None = None,
+    stick_velocity: float | None = None,
+    n_harmonics: int | Sequence[int] = 2,
+    form: str = "product",
+    method: str = "lstsq",
+    jump: Sequence[str] = (),
+    jump_kind: str = "sign",
+    ridge: float = 0.0,
+    learning_rate: float | None = None,
+    learning_rate_fraction: float = 0.25,
+    epochs: int = 100,
+    random_state: int = 0,
+    **estimator_params: Any,
+) -> FitResult:
+    """:func:`fit_log` on a log already loaded (by :func:`load_fit_data`): the exclusions,
+    the split, the fit and its metrics, bit for bit what :func:`fit_log` gives.
+
+    Parameters
+    ----------
+    dataset : Dataset
+        The whole loaded log.  Columns beyond the fit's (target, inputs, linear terms,
+        time, position) stay in
+        ``FitResult.dataset`` and are left out of the model file.
+    target, inputs, linear
+        As :func:`fit_log`.
+    position : str, optional
+        The position column (it decides the axis kind from its unit); default the one the
+        signals were derived from.
+    valid_fraction, exclude_below, exclude_column, exclude_transitions, stick_velocity,
+    n_harmonics, form, method, jump, jump_kind, ridge, learning_rate,
+    learning_rate_fraction, epochs, random_state, **estimator_params
+        As :func:`fit_log`.
+
+    Returns
+    -------
+    FitResult
+
+    Raises
+    ------
+    DatasetError, ParameterError, DivergenceError
+        As :func:`fit_log`.
+    """
+    inputs, linear = list(inputs), list(linear)
+    _check_fit_columns(target, inputs, linear, jump)
+    return _fit_loaded(
+        dataset, dataset.path, position if position is not None else dataset.position,
+        keep_only_fit_columns=True, target=target, inputs=inputs, linear=linear,
+        valid_fraction=valid_fraction, exclude_below=exclude_below, exclude_column=exclude_column,
+        exclude_transitions=exclude_transitions, stick_velocity=stick_velocity,
+        n_harmonics=n_harmonics, form=form, method=method, jump=jump, jump_kind=jump_kind,
+        ridge=ridge, learning_rate=learning_rate, learning_rate_fraction=learning_rate_fraction,
+        epochs=epochs, random_state=random_state, **estimator_params)
+
+
+def _fit_loaded(
+    ds: Dataset,
+    path: str | os.PathLike[str],
+    position: str | None,
+    *,
+    target: str,
+    inputs: list[str],
+    linear: list[str],
+    valid_fraction: float,
+    exclude_below: float | None,
+    exclude_column: str | None,
+    exclude_transitions: float | None,
+    stick_velocity: float | None,
+    n_harmonics: int | Sequence[int],
+    form: str,
+    method: str,
+    jump: Sequence[str],
+    jump_kind: str,
+    ridge: float,
+    learning_rate: float | None,
+    learning_rate_fraction: float,
+    epochs: int,
+    random_state: int,
+    keep_only_fit_columns: bool = False,
+    **estimator_params: Any,
+) -> FitResult:
     ds.require_variation(inputs)
     n_trans, n_trans_drop, stick = 0, 0, None
     if exclude_transitions is not None:
@@ -332,12 +482,18 @@ def fit_log(
         yv = val.column(target)
         m_val = fit_metrics(yv, model.predict(val.matrix(cols)))
     sha = ds.sha256([target, *cols])
+    # the model file records the fit's columns only (a dataset may carry others, for plots)
+    own = {target, *cols, ds.time, position, *ds.derived} if keep_only_fit_columns else set(ds.columns)
+    units = {k: v for k, v in ds.units.items() if k in own}
+    spec = ds.spec()
+    spec["columns"] = [c for c in spec["columns"] if c in own]
+    spec["units"] = {k: v for k, v in spec["units"].items() if k in own}
     metrics = {"estimation": m_est.to_dict(), "validation": m_val.to_dict() if m_val else None,
                "identifiability": ident.to_dict()}
     data = {
         "sha256": sha,
         "path": Path(path).name,
-        "spec": ds.spec(),
+        "spec": spec,
         "valid_fraction": float(valid_fraction),
         "exclude_below": exclude_below,
         "exclude_column": (exclude_column or inputs[0]) if exclude_below is not None else None,
@@ -351,8 +507,7 @@ def fit_log(
     from ..data.units import axis_kind
 
     axis = axis_kind(ds.units, position, target, *cols)
-    doc = model_to_dict(model, target=target, units=dict(ds.units), metrics=metrics, data=data,
-                        axis=axis)
+    doc = model_to_dict(model, target=target, units=units, metrics=metrics, data=data, axis=axis)
     return FitResult(
         model=model,
         target=target,

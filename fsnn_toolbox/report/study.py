@@ -147,9 +147,12 @@ class RunPart:
         Controller kind.
     n_neurons : int or None
     metrics : dict
-        ``rms_e_last`` and ``max_e_last`` (rad, over the last window), ``rms_e_first`` (rad),
-        ``rms_tau`` and ``rms_tau_last`` (N m), ``fric_rmse_last`` (N m, adaptive part
-        against the true friction), ``settle_s``, ``last_window`` (s).
+        From the run's ``SimulationResult.summary`` (the sim stage's windows):
+        ``rms_e_first``, ``rms_e_last`` (rad), ``max_e`` (rad, whole run), ``fric_rmse_last``
+        (N m, adaptive part against the true friction; NaN for non-adaptive controllers),
+        ``settle_s`` (s, NaN when not converged).  Computed here from the logged signals,
+        over the last ``last_window`` s of the log, because the summary has no such figure:
+        ``max_e_last`` (rad), ``rms_tau`` and ``rms_tau_last`` (N m); and ``duration`` (s).
     moments : list of (float, ndarray, ndarray)
         ``(t_k, q_dot, W(t_k)^T phi(x))`` over the evaluation window, in time order (FSNN
         runs with a weight history); ``x`` are the FSNN inputs logged in the window.
@@ -327,23 +330,24 @@ def _simulated_log(recipe: Recipe, folder: Path) -> Path:
 
 
 def _fit(recipe: Recipe, folder: Path) -> FitPart:
-    from ..data import load_log
-    from ..model.workflow import fit_log
+    from ..model.workflow import fit_dataset, load_fit_data
 
     d, f = recipe.data, recipe.fit
     path = d.path if d.path is not None else _simulated_log(recipe, folder)
     derived = d.time is not None and d.position is not None
-
-    def units_for(cols: list[str]) -> dict[str, str] | None:
-        keep = set(cols) | {c for c in (d.time, d.position) if c}
-        keep -= {"velocity", "acceleration"} if derived else set()
-        u = {k: v for k, v in d.units.items() if k in keep}
-        return u or None
-
+    vel_name = d.velocity or f.inputs[0]
+    # the log is loaded once: the fit's columns, the velocity axis and the true friction
+    extra = [c for c in (vel_name, d.truth) if c is not None]
+    need = [c for c in dict.fromkeys([f.target, *f.inputs, *f.linear, *extra])
+            if not (derived and c in ("velocity", "acceleration"))]
+    keep = set(need) | {c for c in (d.time, d.position) if c}
+    keep -= {"velocity", "acceleration"} if derived else set()
+    loaded = load_fit_data(path, target=f.target, inputs=f.inputs, linear=f.linear, time=d.time,
+                           position=d.position, cutoff=d.cutoff, edge=d.edge, decimate=d.decimate,
+                           units={k: v for k, v in d.units.items() if k in keep} or None,
+                           extra_columns=extra)
     common: dict[str, Any] = dict(
-        target=f.target, inputs=f.inputs, linear=f.linear, time=d.time, position=d.position,
-        cutoff=d.cutoff, edge=d.edge, decimate=d.decimate,
-        units=units_for([f.target, *f.inputs, *f.linear]),
+        target=f.target, inputs=f.inputs, linear=f.linear, position=d.position,
         valid_fraction=f.valid_fraction, exclude_below=f.exclude_below,
         exclude_transitions=f.exclude_transitions,
         stick_velocity=f.stick_velocity if f.exclude_transitions is not None else None,
@@ -351,28 +355,14 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
         form=f.form, jump=f.jump, jump_kind=f.jump_kind, ridge=f.ridge,
         learning_rate_fraction=f.learning_rate_fraction, random_state=f.random_state,
     )
-    res = fit_log(path, method=f.method, epochs=f.delta_epochs, **common)
-    delta = res if f.method == "delta" else fit_log(path, method="delta", epochs=f.delta_epochs,
-                                                    **common)
-    vel_name = d.velocity or f.inputs[0]
-    extra = [c for c in (vel_name, d.truth) if c is not None]
-    need = [c for c in dict.fromkeys([f.target, *f.inputs, *f.linear, *extra])
-            if not (derived and c in ("velocity", "acceleration"))]
-    ds = load_log(path, columns=need, time=d.time, position=d.position, cutoff=d.cutoff,
-                  edge=d.edge, decimate=d.decimate, units=units_for(need), must_vary=())
-    # the same rows as the fit: transitions on the whole log first, then the stuck samples
+    res = fit_dataset(loaded, method=f.method, epochs=f.delta_epochs, **common)
+    delta = res if f.method == "delta" else fit_dataset(loaded, method="delta",
+                                                        epochs=f.delta_epochs, **common)
     # the stuck band of the whole loaded log (as find_transitions takes it)
-    stick = slip_mask(ds.column(vel_name), f.stick_velocity)[1]
-    if f.exclude_transitions is not None:
-        from ..data import exclude_transitions
-
-        ds, _ = exclude_transitions(ds, f.exclude_transitions, column=f.inputs[0],
-                                    stick_velocity=f.stick_velocity)
-    if f.exclude_below is not None:
-        ds = ds.exclude_below(f.inputs[0], f.exclude_below)
+    stick = slip_mask(loaded.column(vel_name), f.stick_velocity)[1]
+    ds = res.dataset  # the rows the fit used (after the exclusions), in time order
     model = res.model
-    cols = res.columns
-    X = ds.matrix(cols)
+    X = ds.matrix(res.columns)
     y = ds.column(f.target)
     y_hat = model.predict(X)
     lin = X[:, len(f.inputs):] @ model.linear_coef_ if f.linear else np.zeros_like(y)
@@ -381,18 +371,15 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
     if len(f.inputs) == 1 and vel_name == f.inputs[0]:
         lo, hi = model.basis_.domain[0]
         grid_v = np.linspace(lo, hi, 801)
-        Xg = np.zeros((grid_v.size, len(cols)))
+        Xg = np.zeros((grid_v.size, len(res.columns)))
         Xg[:, 0] = grid_v
         grid_f = model.predict(Xg)
-    n_est = res.n_estimation
-    if n_est + res.n_validation != len(y):
-        raise FSNNInputError(f"{path}: reloaded log has {len(y)} rows, the fit used "
-                             f"{n_est + res.n_validation}")
     return FitPart(
         result=res, delta=delta, t=t, y=y, y_hat=y_hat, friction=y - lin, friction_hat=y_hat - lin,
         velocity=ds.column(vel_name), truth=ds.column(d.truth) if d.truth else None,
-        n_estimation=n_est, velocity_name=vel_name, target_unit=ds.units.get(f.target, ""),
-        velocity_unit=ds.units.get(vel_name, ""), grid_v=grid_v, grid_f=grid_f,
+        n_estimation=res.n_estimation, velocity_name=vel_name,
+        target_unit=ds.units.get(f.target, ""), velocity_unit=ds.units.get(vel_name, ""),
+        grid_v=grid_v, grid_f=grid_f,
         source=str(d.path.name) if d.path is not None else f"simulated: scenario {d.scenario}",
         source_sha256=_file_sha256(path),
         slip=slip_mask(ds.column(vel_name), stick)[0], stick_velocity=stick,
@@ -544,18 +531,18 @@ def _closed_loop(recipe: Recipe, progress: Callable[[str], None]) -> list[RunPar
         res = simulate(sc, log_weights=True, raise_on_failure=False)
         t = res.t
         last_w = float(sc.metrics["last_window"])
-        first_w = float(sc.metrics["first_window"])
         last = t >= t[-1] - last_w - 1e-9 if t.size else t.astype(bool)
-        first = t <= first_w + 1e-9
         e, tau = res["e"], res["tau"]
         kind = sc.controller.kind
         adaptive = kind in ("pd_fsnn", "regressor", "exact")
+        m = res.summary  # the sim stage's metrics, over its first and last windows
         metrics = {
-            "rms_e_first": _rms(e[first]), "rms_e_last": _rms(e[last]),
+            "rms_e_first": m["rms_e_first"], "rms_e_last": m["rms_e_last"],
+            # not in the summary: the largest |e| and the torque over the last window
             "max_e_last": float(np.max(np.abs(e[last]))) if np.any(last) else math.nan,
-            "max_e": float(np.max(np.abs(e))) if e.size else math.nan,
+            "max_e": m["max_abs_e"] if t.size else math.nan,
             "rms_tau": _rms(tau), "rms_tau_last": _rms(tau[last]),
-            "fric_rmse_last": _rms(res["tau_fsnn"][last] - res["friction"][last]) if adaptive else math.nan,
+            "fric_rmse_last": m["fsnn_friction_rmse_last"] if adaptive else math.nan,
             # the sim stage's settle time (None there when not converged): NaN in the table
             "settle_s": _settle_s(res.summary),
             "last_window": last_w,
