@@ -20,6 +20,7 @@ from fsnn_toolbox.export import (
 )
 from fsnn_toolbox.model import FSNNRegressor, save_model
 from fsnn_toolbox.sim import _kernels as K
+from fsnn_toolbox.sim import layout as LY
 from fsnn_toolbox.sim import load_scenario, scenario_from_dict, simulate
 from fsnn_toolbox.sim.simulator import pack_scenario, sampled_loop_factor
 from tests._support import require
@@ -39,9 +40,10 @@ def run_compiled(sc, res, lib_path):  # noqa: ANN001, ANN201
     weights after the same number of updates as the simulator (it stops before the last one)."""
     L = load_controller_library(lib_path, res)
     pk = pack_scenario(sc)
-    h = float(pk.tf[0])
-    n_steps, mode, sps, log_every, nsub = (int(v) for v in pk.tb[:5])
-    J, B = float(pk.pp[0]), float(pk.pp[1])
+    h = float(pk.tf[LY.TF_H])
+    n_steps, mode, sps, log_every, nsub = (int(pk.tb[i]) for i in (
+        LY.TB_N_STEPS, LY.TB_MODE, LY.TB_STEPS_PER_SAMPLE, LY.TB_LOG_EVERY, LY.TB_N_SUB))
+    J, B = float(pk.pp[LY.PP_J]), float(pk.pp[LY.PP_B])
     x = pk.x0.copy()
     tmp, rs, ds = np.empty(2), np.empty(3), np.empty(3)
     st, m, ref = L.State(), L.Measurement(), L.Reference()
@@ -53,7 +55,7 @@ def run_compiled(sc, res, lib_path):  # noqa: ANN001, ANN201
         t = step * h
         K.signal_eval(pk.rkind, pk.rp, t, rs)
         q, v = float(x[0]), float(x[1])
-        sample = mode != 2 or step % sps == 0
+        sample = mode != LY.MODE_SAMPLED or step % sps == 0
         if sample:
             if step == n_steps and res.n_neurons:
                 w_final = np.array(st.w[:])
@@ -65,7 +67,7 @@ def run_compiled(sc, res, lib_path):  # noqa: ANN001, ANN201
         if step == n_steps:
             break
         if sample:
-            if mode == 0:
+            if mode == LY.MODE_CONTINUOUS:
                 k_held = st.k_velocity
                 a_held = tau + k_held * v
             else:

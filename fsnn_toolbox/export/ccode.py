@@ -564,6 +564,7 @@ def export_controller_c(
         A controller kind or time mode that cannot be exported, or a model whose basis
         differs from the scenario's.
     """
+    from ..sim import layout as L
     from ..sim.scenario import Scenario, load_scenario
     from ..sim.simulator import pack_scenario
 
@@ -578,11 +579,11 @@ def export_controller_c(
         raise ConfigError(f"{sc.name}: time.mode 'rk4' integrates the weights continuously; export "
                           "needs a discrete law: use time.mode 'sampled' or 'continuous'")
     pk = pack_scenario(sc)
-    kv, lam, jh, bh = (float(v) for v in pk.cp[:4])
-    tmax = float(pk.pp[2])
-    sps = int(pk.tb[2])
-    h = float(pk.tf[0])
-    dt = h * sps if pk.tb[1] == 2 else h
+    kv, lam, jh, bh = (float(pk.cp[i]) for i in (L.CP_KV, L.CP_LAM, L.CP_J_HAT, L.CP_B_HAT))
+    tmax = float(pk.pp[L.PP_TAU_MAX])
+    sampled = int(pk.tb[L.TB_MODE]) == L.MODE_SAMPLED
+    h = float(pk.tf[L.TF_H])
+    dt = h * int(pk.tb[L.TB_STEPS_PER_SAMPLE]) if sampled else h
     basis = pk.basis
     nb = 0 if basis is None else basis.n_neurons
     num = _Num(bool(float32))
@@ -613,10 +614,10 @@ def export_controller_c(
         F = float(pk.gains[0]) if pk.gains.size else 0.0
         law = {
             "adaptation_gain": F,
-            "sigma": float(pk.lawp[0]),
-            "kappa": float(pk.lawp[1]),
-            "w_max": float(pk.lawp[2]),
-            "dead_zone": float(pk.lawp[3]),
+            "sigma": float(pk.lawp[L.LAW_SIGMA]),
+            "kappa": float(pk.lawp[L.LAW_KAPPA]),
+            "w_max": float(pk.lawp[L.LAW_W_MAX]),
+            "dead_zone": float(pk.lawp[L.LAW_DEAD_ZONE]),
             "sample_period": dt,
             "kinds": _law_kinds(sc.law),
             "bound": pk.learning.bound_used,
@@ -635,11 +636,11 @@ def export_controller_c(
     flops = {"step": fl}
 
     k_vel = kv if ctrl.kind == "pd" else kv + jh * lam
-    factor = (k_vel + float(pk.pp[1])) * dt / float(pk.pp[0])
+    factor = (k_vel + float(pk.pp[L.PP_B])) * dt / float(pk.pp[L.PP_J])
     ctx = dict(
         name=name, P=P, T=T, real=num.t, scenario=sc.name, kind=ctrl.kind, kv=kv, lam=lam,
         j_hat=jh, b_hat=bh, torque_limit=tmax if math.isfinite(tmax) else None, dt=dt,
-        sampled=bool(pk.tb[1] == 2), factor=factor, nb=nb, law=law, flops=flops, trans=trans,
+        sampled=sampled, factor=factor, nb=nb, law=law, flops=flops, trans=trans,
         initial_weights=initial_weights is not None, initial=w0, inputs=inputs,
         input_exprs=[_SIGNAL_EXPR[nm] for nm in inputs],
         basis=_basis_context(basis, input_docs) if basis is not None else None,
