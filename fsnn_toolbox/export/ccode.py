@@ -1,7 +1,7 @@
 """Generate dependency-free C for a fitted FSNN (a compensator) or a scenario's PD + FSNN law.
 
 The generated code mirrors the toolbox's one implementation of the basis,
-:func:`fsnn_toolbox.model._kernels.phi_row`, operation for operation (clipping, the
+:func:`fsnn_toolbox.model.kernels.phi_row`, operation for operation (clipping, the
 angle ``t_i = w0_i (clip(x_i) - center_i)``, one ``cos`` and one ``sin`` per input,
 the angle-addition recurrence for the harmonics, the in-place Kronecker layout, the
 jump neurons on the raw input), and the sim stage's control law and weight law
