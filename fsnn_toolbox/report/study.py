@@ -340,8 +340,7 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
     extra = [c for c in (vel_name, d.truth) if c is not None]
     need = [c for c in dict.fromkeys([f.target, *f.inputs, *f.linear, *extra])
             if not (derived and c in ("velocity", "acceleration"))]
-    keep = set(need) | {c for c in (d.time, d.position) if c}
-    keep -= {"velocity", "acceleration"} if derived else set()
+    keep = set(need) | {c for c in (d.time, d.position) if c}  # the loaded columns' units
     loaded = load_fit_data(path, target=f.target, inputs=f.inputs, linear=f.linear, time=d.time,
                            position=d.position, cutoff=d.cutoff, edge=d.edge, decimate=d.decimate,
                            units={k: v for k, v in d.units.items() if k in keep} or None,
