@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from .._files import write_bytes_atomic, write_text_atomic
+from .._json import to_jsonable
 from .._repr import short_repr
 from ..errors import ConfigError, MissingExtraError, ParameterError
 from .spec import SweepSpec
@@ -48,33 +49,18 @@ def result_format() -> str:
     return "parquet"
 
 
-def _law_name(law: Any) -> str:
-    if law.w_max and law.w_max > 0:
-        return "projection"
-    if law.sigma and law.sigma > 0:
-        return "sigma"
-    if law.kappa and law.kappa > 0:
-        return "emod"
-    if law.dead_zone and law.dead_zone > 0:
-        return "deadzone"
-    return "gradient"
-
-
 def _bound(spec: SweepSpec, sc: Any) -> tuple[float, float, float]:
     """``(r_bound, e_bound, slack scale)`` of one run's scenario (NaN when not computable)."""
-    from ..design import ultimate_bounds
+    from ..design import LoopDescription, ultimate_bounds
 
-    pl, c, law = sc.plant, sc.controller, sc.law
+    pl, c = sc.plant, sc.controller
     fr = pl.effective_friction
     brk = 0.0 if fr is None else float(fr.breakaway)
     eps = brk if spec.eps_bound == "breakaway" else float(spec.eps_bound)
     wb = None if not math.isfinite(spec.w_bound) else spec.w_bound
-    name = _law_name(law)
     try:
-        b = ultimate_bounds(name, kv=c.kv, lam=c.lam, eps_bound=eps,
-                            disturbance_bound=spec.disturbance_bound, damping=pl.damping,
-                            sigma=law.sigma or None, kappa=law.kappa or None, w_bound=wb,
-                            w_max=law.w_max or None, dead_zone=law.dead_zone or None)
+        b = ultimate_bounds(LoopDescription.from_scenario(
+            sc, eps_bound=eps, disturbance_bound=spec.disturbance_bound, w_bound=wb, owner="sweep"))
     except ParameterError:
         return math.nan, math.nan, math.nan
     a = c.kv + pl.damping
@@ -451,25 +437,9 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
     write_frame(runs, runs_path, fmt)
     summary = summarize(runs, spec)
     summary_path = store.dir / "summary.json"
-    write_text_atomic(summary_path, json.dumps(_jsonable(summary.to_dict()), indent=2, allow_nan=False) + "\n")
+    write_text_atomic(summary_path, json.dumps(to_jsonable(summary.to_dict()), indent=2, allow_nan=False) + "\n")
     el = _time.perf_counter() - t0
     return SweepResult(spec=spec, runs=runs, summary=summary, folder=store.dir, runs_path=runs_path,
                        summary_path=summary_path, chunks_run=len(todo), chunks_reused=reused,
                        scheduler=desc, elapsed_s=el, runs_per_s=done / el if el > 0 else math.nan)
 
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, np.integer):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        f = float(obj)
-        return f if math.isfinite(f) else None
-    return obj

@@ -28,7 +28,7 @@ A sweep spec sits beside a scenario file and names it::
 
     [bounds]                     # the computed (a-priori) Lyapunov bound checked per run
     eps_bound = 1.0              # N m, or "breakaway" (eps_N = F_s of each run's friction)
-    disturbance_bound = 0.0      # N m
+    disturbance_bound = 0.0      # N m (default: sup |d(t)| of the scenario's disturbance)
     rtol = 1e-3                  # slack of the comparison (see design.crosscheck_simulation)
     realised_rtol = 0.1          # slack of sup|r| against the realised torque error / (K_v + B)
 
@@ -53,16 +53,19 @@ import itertools
 import json
 import math
 import tomllib
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .._config import Dialect, validate
 from .._inputs import CONFIG_MAX_BYTES, regular_input
 from .._names import check_name, name_from_stem
 from .._parse import loads_toml
-from ..errors import ConfigError
+from ..errors import ConfigError, ScenarioMismatchWarning
+from .schema import FIGURES, GRID_KEYS, MAX_RUNS, RANDOM_KEYS, BoundsTable, SpecTable, SweepFile
 
 __all__ = ["SweepParameter", "SweepSpec", "load_sweep", "sweep_from_dict", "DISTRIBUTIONS",
            "FIGURES"]
@@ -70,49 +73,7 @@ __all__ = ["SweepParameter", "SweepSpec", "load_sweep", "sweep_from_dict", "DIST
 #: random distributions accepted in ``[random]``
 DISTRIBUTIONS = ("uniform", "normal", "log_uniform")
 
-#: per-run figures a sweep keeps (name -> unit and meaning)
-FIGURES: dict[str, str] = {
-    "rms_e_last": "rad, RMS tracking error after learning (last metrics window)",
-    "max_e_last": "rad, max |e| after learning",
-    "rms_e": "rad, RMS tracking error over the run",
-    "max_abs_e": "rad, max |e| over the run",
-    "rms_tau": "N m, RMS control torque (control effort) over the run",
-    "max_tau": "N m, max |tau| over the run",
-    "fsnn_friction_rmse_last": "N m, RMS of (FSNN output - friction) after learning",
-    "w_norm_final": "N m, ||W|| at the end",
-    "stick_fraction": "1, fraction of logged instants with q' = 0 (wheel stuck)",
-    "q_amplitude_last": "rad, half the peak-to-peak of q in the last metrics window (hunting amplitude)",
-    "slips_last": "1, slip onsets in the last window (a stick of >= 3 log samples with |q'| <= 1 % of "
-                  "the run's largest, then motion)",
-    "slip_interval_last": "s, mean time between those slip onsets (NaN below two)",
-    "hunting_last": "bool, at least two slip onsets in the last window: a stick-slip cycle (hunting)",
-    "sup_r_last": "rad/s, max |r| after learning",
-    "eps_realised": "N m, sup of the torque error the r-loop saw after learning: friction - FSNN "
-                    "- disturbance + (J - J_hat)(q_d'' + lam e') + (B - B_hat)(q_d' + lam e)",
-    "r_bound": "rad/s, the computed (a-priori) ultimate bound on |r|",
-    "e_bound": "rad, the computed ultimate bound on |e| (r_bound / lam)",
-    "bound_held": "bool, sup_r_last within r_bound (up to rtol)",
-    "realised_ratio": "1, sup_r_last / (eps_realised / (K_v + B)): the comparison lemma gives <= 1 "
-                      "in continuous time",
-    "realised_bound_held": "bool, realised_ratio <= 1 + bounds.realised_rtol",
-    "design_meets_spec": "bool, the computed e_bound meets spec.e_max",
-    "meets_spec": "bool, not diverged and the simulated errors meet [spec]",
-    "diverged": "bool, the run stopped (non-finite or blow-up)",
-    "stopped_at_s": "s, time of the stop (NaN when not stopped)",
-}
 
-_SWEEP_KEYS = ("name", "description", "scenario", "seed", "samples", "chunk_size")
-_TOP_KEYS = ("sweep", "overrides", "grid", "random", "spec", "bounds", "summary")
-_GRID_KEYS = ("start", "stop", "num", "scale", "values", "relative", "also")
-_RANDOM_KEYS = {
-    "uniform": ("dist", "low", "high", "relative", "also"),
-    "normal": ("dist", "mean", "std", "relative", "also"),
-    "log_uniform": ("dist", "low", "high", "relative", "also"),
-}
-_SPEC_KEYS = ("e_max", "rms_e_max")
-_BOUNDS_KEYS = ("eps_bound", "disturbance_bound", "rtol", "w_bound", "realised_rtol")
-_SUMMARY_KEYS = ("target", "heatmap", "bins", "worst")
-_MAX_RUNS = 100_000_000
 
 
 def _is_num(v: Any) -> bool:
@@ -208,7 +169,7 @@ class SweepSpec:
     eps_bound : float or str
         ``eps_N`` in N m for the computed bound, or ``"breakaway"``.
     disturbance_bound : float
-        ``b_d``, N m.
+        ``b_d``, N m (default: sup |d(t)| of the scenario's disturbance).
     w_bound : float
         ``W_B`` (N m) for the sigma/e-mod/projection bounds (NaN: not given).
     rtol : float
@@ -231,6 +192,9 @@ class SweepSpec:
     description : str
     _base : dict
         Internal: the base scenario's flattened values (dotted keys), for relative draws.
+    notices : tuple of str
+        Typed ``[bounds]`` values that the scenario contradicts (also warned as
+        :class:`~fsnn_toolbox.errors.ScenarioMismatchWarning`).
     """
 
     name: str
@@ -254,6 +218,7 @@ class SweepSpec:
     source: str = "sweep"
     description: str = ""
     _base: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    notices: tuple[str, ...] = field(default=(), repr=False, compare=False)
 
     @property
     def parameters(self) -> tuple[SweepParameter, ...]:
@@ -439,16 +404,56 @@ def _check_key(base: dict[str, Any], key: str, src: str, table: str, *, need_num
                           f"{t[parts[1]]!r}, not a number")
 
 
+class _Dialect(Dialect):
+    """The sweep spec's wording (the scenario's, with "allowed tables" at the top)."""
+
+    def unknown(self, table: str, keys: list[str], allowed: list[str]) -> str:
+        if not table:
+            return f"{self.src}: unknown key(s) {sorted(keys)}; allowed tables: {allowed}"
+        return super().unknown(table, keys, allowed)
+
+
+def _disturbance_bound(given: float | None, scenario: Any, swept: tuple[SweepParameter, ...], src: str,
+                       notices: list[str]) -> float:
+    """``b_d`` of the bound: given, or sup |d(t)| of the scenario's disturbance."""
+    lo, hi = scenario.disturbance.bounds()[0]
+    sup = max(abs(lo), abs(hi))
+    varied = [k for p in swept for k in (p.key, *p.also) if k.split(".")[0] == "disturbance"]
+    if given is None:
+        if varied or not math.isfinite(sup):
+            why = f"[grid]/[random] sweep {varied[0]}" if varied else "the scenario's disturbance is unbounded"
+            raise ConfigError(f"{src}: bounds.disturbance_bound is required: {why} (b_d must bound "
+                              "|d(t)| of every run, N m)")
+        return sup
+    b = _nonneg(given, "bounds", "disturbance_bound", 0.0, src)
+    if b < sup * (1 - 1e-9):
+        notices.append(f"bounds.disturbance_bound = {b:g} N m is below sup |d(t)| = {sup:g} N m of the "
+                       f"scenario's disturbance: the computed bound does not cover the simulated runs")
+    return b
+
+
+def _nonneg(v: float | None, table: str, key: str, default: float, src: str, *, positive: bool = False) -> float:
+    """A ``[spec]``/``[bounds]`` number: finite (or NaN: not given), > 0 or >= 0."""
+    v = default if v is None else v
+    if math.isinf(v):
+        raise ConfigError(f"{src}: {table}.{key} must be a finite number, got {v!r}")
+    if positive and math.isfinite(v) and not v > 0:
+        raise ConfigError(f"{src}: {table}.{key} must be > 0, got {v!r}")
+    if not positive and math.isfinite(v) and v < 0:
+        raise ConfigError(f"{src}: {table}.{key} must be >= 0, got {v!r}")
+    return v
+
+
 def _grid_param(key: str, v: Any, src: str) -> SweepParameter:
     relative = False
     also: tuple[str, ...] = ()
     if isinstance(v, list):
         vals = v
     elif isinstance(v, dict):
-        unknown = set(v) - set(_GRID_KEYS)
+        unknown = set(v) - set(GRID_KEYS)
         if unknown:
             raise ConfigError(f"{src}: [grid] {key!r}: unknown key(s) {sorted(unknown)}; "
-                              f"allowed: {list(_GRID_KEYS)}")
+                              f"allowed: {list(GRID_KEYS)}")
         relative = _bool(v.get("relative", False), f"grid.{key}.relative", src)
         also = _keys(v.get("also", []), f"grid.{key}.also", src)
         if "values" in v:
@@ -489,7 +494,7 @@ def _random_param(key: str, v: Any, src: str) -> SweepParameter:
     dist = v.get("dist")
     if dist not in DISTRIBUTIONS:
         raise ConfigError(f"{src}: random.{key}.dist must be one of {list(DISTRIBUTIONS)}, got {dist!r}")
-    allowed = _RANDOM_KEYS[dist]
+    allowed = RANDOM_KEYS[dist]
     unknown = set(v) - set(allowed)
     if unknown:
         raise ConfigError(f"{src}: [random] {key!r}: unknown key(s) {sorted(unknown)}; "
@@ -522,38 +527,6 @@ def _keys(v: Any, name: str, src: str) -> tuple[str, ...]:
     return tuple(v)
 
 
-def _table(d: dict[str, Any], name: str, allowed: tuple[str, ...] | None, src: str) -> dict[str, Any]:
-    t = d.get(name, {})
-    if not isinstance(t, dict):
-        raise ConfigError(f"{src}: [{name}] must be a table")
-    if allowed is not None:
-        unknown = set(t) - set(allowed)
-        if unknown:
-            raise ConfigError(f"{src}: unknown key(s) {sorted(f'{name}.{k}' for k in unknown)}; "
-                              f"allowed in [{name}]: {list(allowed)}")
-    return t
-
-
-def _opt_num(t: dict[str, Any], table: str, key: str, default: float, src: str, *,
-             positive: bool = False) -> float:
-    v = t.get(key, default)
-    if not _is_num(v) and not (isinstance(v, float) and math.isnan(v)):
-        raise ConfigError(f"{src}: {table}.{key} must be a finite number, got {v!r}")
-    v = float(v)
-    if positive and math.isfinite(v) and not v > 0:
-        raise ConfigError(f"{src}: {table}.{key} must be > 0, got {v!r}")
-    if not positive and math.isfinite(v) and v < 0:
-        raise ConfigError(f"{src}: {table}.{key} must be >= 0, got {v!r}")
-    return v
-
-
-def _int(t: dict[str, Any], key: str, default: int, lo: int, hi: int, src: str) -> int:
-    v = t.get(key, default)
-    if not (isinstance(v, int) and not isinstance(v, bool) and lo <= v <= hi):
-        raise ConfigError(f"{src}: sweep.{key} must be an int in [{lo}, {hi}], got {v!r}")
-    return int(v)
-
-
 def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str | Path | None = None) -> SweepSpec:
     """Build a :class:`SweepSpec` from its dict (TOML) form.
 
@@ -580,11 +553,9 @@ def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str |
     src = source
     if not isinstance(d, dict):
         raise ConfigError(f"{src}: a sweep spec must be a table")
-    unknown = set(d) - set(_TOP_KEYS)
-    if unknown:
-        raise ConfigError(f"{src}: unknown key(s) {sorted(unknown)}; allowed tables: {list(_TOP_KEYS)}")
-    sw = _table(d, "sweep", _SWEEP_KEYS, src)
-    if "scenario" not in sw or not isinstance(sw["scenario"], str):
+    doc = validate(SweepFile, d, _Dialect(src))
+    sw = doc.sweep.given() if doc.sweep else {}
+    if not isinstance(sw.get("scenario"), str):
         raise ConfigError(f"{src}: sweep.scenario is required: a scenario TOML path or one of "
                           f"{list(builtin_scenarios())}")
     sc_name = sw["scenario"]
@@ -595,7 +566,7 @@ def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str |
         raise ConfigError(f"{src}: sweep.scenario {sc_name!r}: no such file (relative to the spec) "
                           f"nor shipped scenario {list(builtin_scenarios())}")
     scenario = load_scenario(sc_path if sc_path.exists() else sc_name)
-    ov = _table(d, "overrides", None, src)
+    ov = doc.overrides.given() if doc.overrides else {}
     base = scenario.to_dict()
     for key in ov:
         _check_key(base, key, src, "overrides", need_number=False, allow_missing=True)
@@ -605,8 +576,8 @@ def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str |
         except (ConfigError, ValueError) as exc:
             raise ConfigError(f"{src}: [overrides]: {exc}") from None
         base = scenario.to_dict()
-    grid = tuple(_grid_param(k, v, src) for k, v in _table(d, "grid", None, src).items())
-    rand = tuple(_random_param(k, v, src) for k, v in _table(d, "random", None, src).items())
+    grid = tuple(_grid_param(k, v, src) for k, v in (doc.grid.given() if doc.grid else {}).items())
+    rand = tuple(_random_param(k, v, src) for k, v in (doc.random.given() if doc.random else {}).items())
     seen: set[str] = set()
     flat: dict[str, Any] = {}
     for p in grid + rand:
@@ -618,58 +589,42 @@ def sweep_from_dict(d: dict[str, Any], *, source: str = "sweep", base_dir: str |
             _check_key(base, key, src, table, need_number=p.relative, allow_missing=not p.relative)
             if p.relative:
                 flat[key] = float(_scenario_value(base, key, src, table))
-    seed = _int(sw, "seed", 0, 0, 2**63 - 1, src)
-    samples = _int(sw, "samples", 1, 1, _MAX_RUNS, src)
+    samples = sw.get("samples", 1)
     if not rand and "samples" in sw and samples != 1:
         raise ConfigError(f"{src}: sweep.samples = {samples} needs a [random] table (without one, "
                           "every sample of a grid point would be the same run)")
-    chunk = _int(sw, "chunk_size", 100, 1, 1_000_000, src)
     name = (check_name(sw["name"], "sweep.name", src) if "name" in sw
             else name_from_stem(Path(source).stem, "sweep") if str(source).endswith(".toml") else "sweep")
-    desc = sw.get("description", "")
-    if not isinstance(desc, str):
-        raise ConfigError(f"{src}: sweep.description must be a string")
-    st = _table(d, "spec", _SPEC_KEYS, src)
-    bt = _table(d, "bounds", _BOUNDS_KEYS, src)
-    eps: float | str = bt.get("eps_bound", "breakaway")
-    if isinstance(eps, str):
-        if eps != "breakaway":
-            raise ConfigError(f"{src}: bounds.eps_bound must be a number >= 0 (N m) or 'breakaway', got {eps!r}")
-    elif not (_is_num(eps) and eps >= 0):
+    notices: list[str] = []
+    st = doc.spec or SpecTable.model_validate({})
+    bt = doc.bounds or BoundsTable.model_validate({})
+    eps = "breakaway" if bt.eps_bound is None else bt.eps_bound
+    if not (eps == "breakaway" or (math.isfinite(eps) and eps >= 0)):
         raise ConfigError(f"{src}: bounds.eps_bound must be a number >= 0 (N m) or 'breakaway', got {eps!r}")
-    else:
-        eps = float(eps)
-    sm = _table(d, "summary", _SUMMARY_KEYS, src)
-    target = sm.get("target", "max_e_last")
-    numeric = [k for k, v in FIGURES.items() if not v.startswith("bool")]
-    if target not in numeric:
-        raise ConfigError(f"{src}: summary.target must be one of {numeric}, got {target!r}")
+    sm = doc.summary.given() if doc.summary else {}
     hm = sm.get("heatmap", [])
     keys = [p.key for p in grid + rand]
     if not (isinstance(hm, list) and (len(hm) == 0 or (len(hm) == 2 and all(k in keys for k in hm)))):
         raise ConfigError(f"{src}: summary.heatmap must be two of the swept keys {keys}, got {hm!r}")
-    bins = sm.get("bins", 8)
-    if not (isinstance(bins, int) and not isinstance(bins, bool) and 2 <= bins <= 100):
-        raise ConfigError(f"{src}: summary.bins must be an int in [2, 100], got {bins!r}")
-    worst = sm.get("worst", 5)
-    if not (isinstance(worst, int) and not isinstance(worst, bool) and 1 <= worst <= 1000):
-        raise ConfigError(f"{src}: summary.worst must be an int in [1, 1000], got {worst!r}")
     spec = SweepSpec(
-        name=name, scenario=scenario, grid=grid, random=rand, seed=seed, samples=samples,
-        chunk_size=chunk,
-        e_max=_opt_num(st, "spec", "e_max", math.nan, src, positive=True),
-        rms_e_max=_opt_num(st, "spec", "rms_e_max", math.nan, src, positive=True),
+        name=name, scenario=scenario, grid=grid, random=rand, seed=sw.get("seed", 0), samples=samples,
+        chunk_size=sw.get("chunk_size", 100),
+        e_max=_nonneg(st.e_max, "spec", "e_max", math.nan, src, positive=True),
+        rms_e_max=_nonneg(st.rms_e_max, "spec", "rms_e_max", math.nan, src, positive=True),
         eps_bound=eps,
-        disturbance_bound=_opt_num(bt, "bounds", "disturbance_bound", 0.0, src),
-        w_bound=_opt_num(bt, "bounds", "w_bound", math.nan, src),
-        rtol=_opt_num(bt, "bounds", "rtol", 1e-3, src),
-        realised_rtol=_opt_num(bt, "bounds", "realised_rtol", 0.1, src),
-        target=target, heatmap=tuple(hm), bins=bins, worst=worst, source=src, description=desc,
-        _base=flat,
+        disturbance_bound=_disturbance_bound(bt.disturbance_bound, scenario, grid + rand, src, notices),
+        w_bound=_nonneg(bt.w_bound, "bounds", "w_bound", math.nan, src),
+        rtol=_nonneg(bt.rtol, "bounds", "rtol", 1e-3, src),
+        realised_rtol=_nonneg(bt.realised_rtol, "bounds", "realised_rtol", 0.1, src),
+        target=sm.get("target", "max_e_last"), heatmap=tuple(hm), bins=sm.get("bins", 8),
+        worst=sm.get("worst", 5), source=src, description=sw.get("description", ""), _base=flat,
+        notices=tuple(notices),
     )
-    if spec.n_runs > _MAX_RUNS:
+    for note in notices:
+        warnings.warn(note, ScenarioMismatchWarning, stacklevel=2)
+    if spec.n_runs > MAX_RUNS:
         raise ConfigError(f"{src}: {spec.n_runs} runs (grid {spec.grid_size} x samples {samples}) "
-                          f"is more than {_MAX_RUNS}")
+                          f"is more than {MAX_RUNS}")
     # every grid corner must make a valid scenario: fail before any run
     corners = list(itertools.product(*[(min(p.values), max(p.values)) for p in grid])) or [()]
     for corner in corners[:64]:
