@@ -359,7 +359,7 @@ def fit_dataset(
     jump_kind: str = "sign",
     ridge: float = 0.0,
     learning_rate: float | None = None,
-    learning_rate_fraction: float = 0.25,
+    learning_rate_fraction: float = DEFAULT_LEARNING_RATE_FRACTION,
     epochs: int = 100,
     random_state: int = 0,
     **estimator_params: Any,
