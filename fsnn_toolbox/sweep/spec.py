@@ -169,7 +169,7 @@ class SweepSpec:
     eps_bound : float or str
         ``eps_N`` in N m for the computed bound, or ``"breakaway"``.
     disturbance_bound : float
-        ``b_d``, N m (default: sup |d(t)| of the scenario's disturbance).
+        ``b_d``, N m (default: ``sup |d(t)|`` of the scenario's disturbance).
     w_bound : float
         ``W_B`` (N m) for the sigma/e-mod/projection bounds (NaN: not given).
     rtol : float
