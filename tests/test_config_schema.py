@@ -12,6 +12,7 @@ import pytest
 from fsnn_toolbox.cli import main
 from fsnn_toolbox.cli.schema import FORMATS, json_schema, schema_text
 from fsnn_toolbox.errors import ConfigError
+from tests._support import require_module
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted((ROOT / "fsnn_toolbox" / "sim" / "scenarios").glob("*.toml")) + sorted(
@@ -28,7 +29,8 @@ def test_the_shipped_schema_files_are_current(name):
 
 @pytest.mark.parametrize("name", sorted(FILES))
 def test_every_shipped_file_validates_against_its_schema_and_a_bad_one_does_not(name):
-    jsonschema = pytest.importorskip("jsonschema")
+    require_module("jsonschema", "test")
+    import jsonschema
     validator = jsonschema.Draft202012Validator(json_schema(name))
     assert FILES[name]
     for path in FILES[name]:
@@ -155,7 +157,8 @@ def test_with_overrides_refuses_as_the_file_would(ov, message):
 
 
 def test_the_taplo_rules_name_shipped_schemas_that_the_files_they_match_satisfy():
-    jsonschema = pytest.importorskip("jsonschema")
+    require_module("jsonschema", "test")
+    import jsonschema
     rules = tomllib.loads((ROOT / ".taplo.toml").read_text(encoding="utf-8"))["rule"]
     assert len(rules) == 3
     for rule in rules:
