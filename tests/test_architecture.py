@@ -1,7 +1,8 @@
 """The stage order, read from the imports themselves (ast): no stage imports a later one, no
 stage imports another stage's private module or name, and no module-level import cycle.
 
-Stage order (``../shared/DESIGN.md``): data -> model -> sim -> ident -> design, then
+Stage order (``../shared/DESIGN.md``): data -> model -> sim -> ident (and robot, beside it:
+each sees data, model and sim, not the other) -> design, then
 export and sweep (each sees the stages before design and design itself, not each other),
 then report, then cli.  The top-level modules (``errors``, ``_files``, ``_repr``,
 ``_lawtable``, ...) are shared helpers every stage may import; ``fsnn_toolbox/__init__.py``
@@ -16,7 +17,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "fsnn_toolbox"
-RANK = {"data": 1, "model": 2, "sim": 3, "ident": 4, "design": 5, "export": 6, "sweep": 6,
+RANK = {"data": 1, "model": 2, "sim": 3, "ident": 4, "robot": 4, "design": 5, "export": 6, "sweep": 6,
         "report": 7, "cli": 8}
 
 #: violations accepted for now, each ``(kind, file, target)``; every entry must still occur,

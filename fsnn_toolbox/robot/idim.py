@@ -1,0 +1,356 @@
+"""Inverse-dynamics identification (IDIM) of an arm: base parameters and per-joint friction
+in one weighted least squares.
+
+For joint ``j`` at sample ``k``::
+
+    tau_j = Y_j(q, q', q'') beta  +  I_a,j q''_j  +  f_j(q'_j [, q_j])  +  Y_j pi_payload
+
+``beta`` are the base parameters (the columns of the rigid-body regressor, armature columns
+included, that QR with column pivoting keeps independent on the fit data), ``I_a,j`` the rotor
+inertia, ``f_j`` the joint's friction (:class:`~fsnn_toolbox.robot.friction.JointFriction`)
+and ``pi_payload`` the run's known payload at the flange (a load term, not identified).
+
+The solve is Gautier's weighted least squares: a first ordinary pass gives the residual
+standard deviation of each joint, the rows of joint ``j`` are divided by it, and the columns
+are scaled to unit norm; ``ridge`` is added to that scaled Gram matrix.  Standard deviations of
+the parameters are ``sqrt(diag(s^2 (X^T X + ridge)^-1))`` of the weighted problem.
+
+Harmonics and ridge are chosen by blocked cross-validation **on the fit runs only**: each run
+is cut into ``folds`` contiguous blocks, fold ``i`` holds out the ``i``-th block of every run,
+and the score is the six-joint mean of ``100 ||tau_hat - tau|| / ||tau||`` on the held-out
+blocks (the logged, unfiltered torque).  The linear-friction baseline gets the same solve and
+the same ridge selection.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import ParameterError
+from .arm import Arm
+from .friction import JointFriction
+from .logs import RobotLog
+from .spec import FrictionSpec
+
+__all__ = ["BaseParameters", "FrictionFit", "base_parameters", "fit_friction_model", "design_matrix",
+           "relative_error", "RunRegressors"]
+
+
+@dataclass(frozen=True)
+class BaseParameters:
+    """Which regressor columns are identifiable, and how the others fold into them.
+
+    Attributes
+    ----------
+    index : tuple of int
+        Columns of ``[Y | armature]`` kept (sorted).
+    names : tuple of str
+        Their names (``<joint>.<m|mx|...>`` or ``<joint>.armature``).
+    grouping : ndarray, shape (n_base, n_dependent)
+        ``beta = pi[index] + grouping @ pi[dependent]``.
+    dependent : tuple of int
+        The other columns.
+    """
+
+    index: tuple[int, ...]
+    names: tuple[str, ...]
+    grouping: NDArray[np.float64]
+    dependent: tuple[int, ...]
+
+    def describe(self, i: int, *, tol: float = 1e-6, top: int = 4) -> str:
+        """``beta_i`` as ``pi_a + k pi_b + ...`` (the largest ``top`` terms)."""
+        from .arm import PARAM_NAMES  # noqa: F401  (names come from the arm)
+
+        terms = [self.names[i]]
+        g = self.grouping[i]
+        order = np.argsort(-np.abs(g))[:top]
+        allnames = self._all_names
+        for k in order:
+            if abs(g[k]) > tol:
+                terms.append(f"{g[k]:+.4g} {allnames[self.dependent[k]]}")
+        return " ".join(terms)
+
+    _all_names: tuple[str, ...] = ()
+
+
+def base_parameters(W: NDArray[np.float64], names: Sequence[str], *, rtol: float = 1e-8) -> BaseParameters:
+    """Base parameters of a stacked regressor by QR with column pivoting.
+
+    Parameters
+    ----------
+    W : ndarray, shape (rows, p)
+        Stacked regressor (rigid body and armature columns) of the fit data.
+    names : sequence of str
+        Column names.
+    rtol : float
+        A column is dependent when its pivot ``|R_kk|`` is below ``rtol * p * |R_00|``.
+
+    Returns
+    -------
+    BaseParameters
+    """
+    import scipy.linalg as sl
+
+    scale = np.linalg.norm(W, axis=0)
+    keep = scale > 1e-12 * max(float(scale.max()), 1e-300)
+    Ws = W[:, keep] / scale[keep]
+    _, R, P = sl.qr(Ws, mode="economic", pivoting=True)
+    d = np.abs(np.diag(R))
+    nb = int(np.sum(d > rtol * Ws.shape[1] * d[0]))
+    cols = np.flatnonzero(keep)
+    ind = cols[P[:nb]]
+    dep_s = P[nb:]
+    # beta (scaled) = pi_ind + R11^-1 R12 pi_dep, back in the original units
+    G = sl.solve_triangular(R[:nb, :nb], R[:nb, nb:]) if dep_s.size else np.zeros((nb, 0))
+    G = G / scale[ind][:, None] * scale[cols[dep_s]][None, :]
+    dep = np.concatenate([cols[dep_s], np.flatnonzero(~keep)]).astype(np.int64)
+    G = np.concatenate([G, np.zeros((nb, int((~keep).sum())))], axis=1)
+    order = np.argsort(ind)
+    bp = BaseParameters(tuple(int(i) for i in ind[order]), tuple(names[int(i)] for i in ind[order]),
+                        G[order], tuple(int(i) for i in dep))
+    object.__setattr__(bp, "_all_names", tuple(names))
+    return bp
+
+
+@dataclass
+class RunRegressors:
+    """One run's rigid-body regressor, armature columns and known payload torque."""
+
+    log: RobotLog
+    W: NDArray[np.float64]          # (n, nj, 10 nj + nj)
+    payload: NDArray[np.float64]    # (n, nj)
+
+    @classmethod
+    def build(cls, arm: Arm, log: RobotLog, *, armature: bool = True) -> RunRegressors:
+        """Regressor of ``log`` on ``arm`` (payload from the log's mass and centre)."""
+        Y = arm.regressor(log.q, log.v, log.a)
+        pl = Y @ arm.payload_params(log.payload_mass, log.payload_com)
+        n, nj = log.q.shape
+        A = np.zeros((n, nj, nj))
+        if armature:
+            A[:, np.arange(nj), np.arange(nj)] = log.a
+        return cls(log, np.concatenate([Y, A], axis=2), pl)
+
+
+def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[JointFriction]) -> NDArray[np.float64]:
+    """``(n, nj, n_base + sum n_features)``: base columns, then each joint's friction block."""
+    log = rr.log
+    n, nj = log.q.shape
+    blocks = [rr.W[:, :, list(base.index)]]
+    for j, fr in enumerate(friction):
+        F = fr.features(log.v[:, j], log.q[:, j])
+        B = np.zeros((n, nj, F.shape[1]))
+        B[:, j, :] = F
+        blocks.append(B)
+    return np.concatenate(blocks, axis=2)
+
+
+def relative_error(tau_hat: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per joint ``100 ||tau_hat - tau|| / ||tau||`` (percent)."""
+    den = np.linalg.norm(tau, axis=0)
+    return np.asarray(100.0 * np.linalg.norm(tau_hat - tau, axis=0) / np.where(den > 0, den, np.nan))
+
+
+@dataclass
+class FrictionFit:
+    """One solved IDIM model (a friction kind with its chosen harmonics and ridge).
+
+    Attributes
+    ----------
+    kind : str
+    friction : list of JointFriction
+    theta : ndarray
+        Base parameters then each joint's friction weights.
+    std : ndarray
+        Standard deviation of each entry of ``theta``.
+    n_harmonics : int or None
+    ridge : float
+    cv : list of dict
+        Candidate, fold scores and mean score of the cross-validation.
+    joint_sigma : ndarray
+        Residual standard deviation per joint of the first pass (N m), the WLS weights.
+    """
+
+    kind: str
+    friction: list[JointFriction]
+    theta: NDArray[np.float64]
+    std: NDArray[np.float64]
+    n_harmonics: int | None
+    ridge: float
+    cv: list[dict[str, Any]] = field(default_factory=list)
+    joint_sigma: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+
+    def split(self, n_base: int) -> tuple[NDArray[np.float64], list[NDArray[np.float64]]]:
+        """``(beta, [w_j])``."""
+        out = []
+        k = n_base
+        for fr in self.friction:
+            out.append(self.theta[k:k + fr.n_features])
+            k += fr.n_features
+        return self.theta[:n_base], out
+
+
+@dataclass
+class _Grams:
+    """Per-joint normal equations ``G_j = X_j^T X_j``, ``b_j = X_j^T y_j``, ``y_j^T y_j``, ``n``."""
+
+    G: NDArray[np.float64]   # (nj, p, p)
+    b: NDArray[np.float64]   # (nj, p)
+    yy: NDArray[np.float64]  # (nj,)
+    n: int
+
+    @classmethod
+    def of(cls, X3: NDArray[np.float64], Y2: NDArray[np.float64]) -> _Grams:
+        return cls(np.einsum("njp,njq->jpq", X3, X3, optimize=True), np.einsum("njp,nj->jp", X3, Y2),
+                   np.einsum("nj,nj->j", Y2, Y2), int(X3.shape[0]))
+
+    def __sub__(self, o: _Grams) -> _Grams:
+        return _Grams(self.G - o.G, self.b - o.b, self.yy - o.yy, self.n - o.n)
+
+
+def _solve_grams(g: _Grams, ridge: float, w: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Ridge LS with joint weights ``w`` on unit-norm columns: ``theta`` and the covariance factor.
+
+    The one place a constrained solver plugs in (the shape-constrained QP, ``G w >= h`` on a
+    velocity grid, when the friction-shape module lands)."""
+    import scipy.linalg as sl
+
+    G = np.einsum("j,jpq->pq", w, g.G)
+    b = np.einsum("j,jp->p", w, g.b)
+    sc = np.sqrt(np.clip(np.diag(G), 0, None))
+    sc[sc == 0] = 1.0
+    A = G / sc[:, None] / sc[None, :]
+    A[np.diag_indices_from(A)] += ridge
+    try:
+        c = sl.cho_factor(A)
+        th = sl.cho_solve(c, b / sc)
+        inv = sl.cho_solve(c, np.eye(A.shape[0]))
+    except (np.linalg.LinAlgError, ValueError):
+        th = np.linalg.lstsq(A, b / sc, rcond=None)[0]
+        inv = np.linalg.pinv(A)
+    return th / sc, inv / sc[:, None] / sc[None, :]
+
+
+def _residual_ss(g: _Grams, th: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Per-joint residual sum of squares from the normal equations."""
+    return np.asarray(g.yy - 2.0 * g.b @ th + np.einsum("p,jpq,q->j", th, g.G, th))
+
+
+def _wls(g: _Grams, ridge: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Two-pass weighted LS (Gautier): theta, its standard deviations, sigma_j (N m)."""
+    nj = g.b.shape[0]
+    th0, _ = _solve_grams(g, ridge, np.ones(nj))
+    sig = np.sqrt(np.clip(_residual_ss(g, th0), 0, None) / max(g.n, 1))
+    sig = np.where(sig > 0, sig, 1.0)
+    w = 1.0 / sig ** 2
+    th, inv = _solve_grams(g, ridge, w)
+    s2 = float(np.sum(w * _residual_ss(g, th))) / max(g.n * nj - th.size, 1)
+    return th, np.sqrt(np.clip(np.diag(inv), 0, None) * s2), sig
+
+
+def _stack(runs: Sequence[RunRegressors], base: BaseParameters, friction: Sequence[JointFriction],
+           filtered: bool) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Design matrix and fit / scoring torques (payload removed) of all runs, stacked."""
+    X = np.concatenate([design_matrix(rr, base, friction) for rr in runs])
+    y = np.concatenate([(rr.log.tau_filtered if filtered else rr.log.tau) - rr.payload for rr in runs])
+    y_raw = np.concatenate([rr.log.tau - rr.payload for rr in runs])
+    return X, y, y_raw
+
+
+def _make_friction(kind: str, runs: Sequence[RunRegressors], spec: FrictionSpec, nh: int | None,
+                   joint_names: Sequence[str]) -> list[JointFriction]:
+    """Each joint's friction features; an FSNN basis spans the fit runs' velocities (inputs
+    only: every fold of the cross-validation uses the same basis)."""
+    nj = runs[0].log.q.shape[1]
+    out = []
+    for j in range(nj):
+        v = np.concatenate([rr.log.v[:, j] for rr in runs])
+        out.append(JointFriction.build(kind, v, n_harmonics=nh or 1, jump=spec.jump,
+                                       stribeck_velocity=spec.stribeck_velocity,
+                                       stick_velocity=spec.stick_velocity,
+                                       position_harmonics=spec.position_harmonics if kind == "fsnn" else 0,
+                                       name=f"{joint_names[j]}.v"))
+    return out
+
+
+def _folds(runs: Sequence[RunRegressors], k: int) -> list[NDArray[np.bool_]]:
+    """Fold ``i`` holds out the ``i``-th of ``k`` contiguous blocks of every run (stacked mask)."""
+    out = []
+    for i in range(k):
+        masks = []
+        for rr in runs:
+            n = rr.log.n_samples
+            m = np.zeros(n, dtype=bool)
+            m[i * n // k:(i + 1) * n // k] = True
+            masks.append(m)
+        out.append(np.concatenate(masks))
+    return out
+
+
+def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParameters, spec: FrictionSpec,
+                       joint_names: Sequence[str], *, filtered: bool = True) -> FrictionFit:
+    """Choose harmonics and ridge by blocked CV on ``runs``, then solve on all of them.
+
+    Parameters
+    ----------
+    kind : {"fsnn", "linear"}
+    runs : sequence of RunRegressors
+        The fit runs.
+    base : BaseParameters
+    spec : FrictionSpec
+        Candidates (``n_harmonics``, ``ridge``), the jump neuron, the stick velocity, folds.
+    joint_names : sequence of str
+    filtered : bool
+        Fit on the low-passed torque (scores are always on the logged torque).
+
+    Returns
+    -------
+    FrictionFit
+    """
+    if kind not in ("fsnn", "linear"):
+        raise ParameterError(f"friction model must be 'fsnn' or 'linear', got {kind!r}")
+    folds = _folds(runs, spec.folds)
+    harmonics: tuple[int | None, ...] = spec.n_harmonics if kind == "fsnn" else (None,)
+    many = len(spec.ridge) * len(harmonics) > 1
+    table: list[dict[str, Any]] = []
+    best: tuple[float, int, float] | None = None
+    chosen: tuple[int | None, float, list[JointFriction], _Grams] | None = None
+    for nh in harmonics:
+        fr = _make_friction(kind, runs, spec, nh, joint_names)
+        X, y, y_raw = _stack(runs, base, fr, filtered)
+        g_all = _Grams.of(X, y)
+        holds = [_Grams.of(X[m], y[m]) for m in folds] if many else []
+        for rg in spec.ridge:
+            scores = []
+            for m, gh in zip(folds, holds):
+                th, _, _ = _wls(g_all - gh, rg)
+                scores.append(float(np.nanmean(relative_error(X[m] @ th, y_raw[m]))))
+            score = float(np.mean(scores)) if scores else math.nan
+            table.append({"n_harmonics": nh, "ridge": rg, "folds": scores, "score": score if scores else None})
+            key = (score if scores else 0.0, nh or 0, -rg)
+            if best is None or key < best:
+                best, chosen = key, (nh, rg, fr, g_all)
+    assert chosen is not None
+    nh_b, rg_b, fr_b, g_b = chosen
+    th, std, sig = _wls(g_b, rg_b)
+    return FrictionFit(kind, fr_b, th, std, nh_b, rg_b, table, sig)
+
+
+def data_hash(logs: Sequence[RobotLog]) -> str:
+    """sha256 of the fit data (time, position, torque of every run)."""
+    h = hashlib.sha256()
+    for lg in logs:
+        for a in (lg.t, lg.q, lg.tau):
+            h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
+    return h.hexdigest()
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
