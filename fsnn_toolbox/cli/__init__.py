@@ -34,6 +34,7 @@ COMMANDS: dict[str, str] = {
     "hunting": "hunting",
     "completion": "completion",
     "schema": "schema",
+    "robot": "robot",
 }
 
 

@@ -1,0 +1,153 @@
+"""``fsnn robot``: identify an arm from its URDF and logs (``fit``), predict other runs (``compare``)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from ._common import emit, finite_float, input_path
+
+HELP = "robot arm: rigid-body dynamics from the URDF + per-joint FSNN friction (IDIM); fit, compare"
+DESCRIPTION = (
+    "fsnn robot fit SPEC.toml -o MODEL.json identifies the base parameters, rotor inertias and each "
+    "joint's friction (FSNN, and the linear viscous + Coulomb + offset baseline) in one least squares "
+    "from the runs the spec names. fsnn robot compare MODEL.json LOG... predicts every joint's torque "
+    "of other runs (read with the layout stored in the model) and prints per joint rel_err_percent "
+    "(100 ||tau_hat - tau|| / ||tau||) and rms (N m), with the baseline's beside them. "
+    "Needs Pinocchio: pip install 'fsnn_toolbox[robot]'."
+)
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    sub = p.add_subparsers(dest="robot_command", metavar="ACTION", required=True, parser_class=type(p))
+    f = sub.add_parser("fit", help="identify the arm from the runs of a robot spec",
+                       description="Identify base parameters, rotor inertias and per-joint friction.")
+    f.add_argument("spec", type=input_path, metavar="SPEC.toml", help="robot spec (TOML)")
+    f.add_argument("-o", "--output", required=True, metavar="MODEL.json", help="robot model file to write")
+    f.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    f.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    c = sub.add_parser("compare", help="predict the joint torques of other runs and score them",
+                       description="Predict each joint's torque of logged runs; score against the log.")
+    c.add_argument("model", type=input_path, metavar="MODEL.json", help="model file from fsnn robot fit")
+    c.add_argument("logs", type=input_path, nargs="+", metavar="LOG", help="runs of the same robot")
+    c.add_argument("--payload", type=finite_float, default=0.0, metavar="KG",
+                   help="payload mass at the flange during these runs (kg; default 0)")
+    c.add_argument("-o", "--output", metavar="PRED.csv", help="CSV of the logged and predicted torques")
+    c.add_argument("--plot", metavar="FIG.svg", help="per-joint torque curves of the first log (.svg/.png/.pdf)")
+    c.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    c.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def _fmt_row(values: list[float], fmt: str = "{:7.2f}") -> str:
+    return " ".join(fmt.format(v) for v in values)
+
+
+def _fit(args: argparse.Namespace) -> int:
+    from ..robot import fit_robot, load_robot_spec
+    from ._guard import guard_outputs
+
+    guard_outputs([("-o", args.output)], [("SPEC.toml", args.spec)])
+    spec = load_robot_spec(args.spec)
+    model = fit_robot(spec)
+    model.save(args.output)
+    joints = list(model.joint_names)
+    fs, lin = model.fits["fsnn"], model.fits["linear"]
+    payload: dict[str, Any] = {
+        "output": args.output, "joints": joints, "n_base": model.n_base,
+        "n_harmonics": fs.n_harmonics, "ridge": fs.ridge, "baseline_ridge": lin.ridge,
+        "runs": model.fit_runs, "base_parameters": model.base_table("fsnn"),
+        "armature_in_base": [n for n in model.base.names if n.endswith(".armature")],
+    }
+
+    def human() -> str:
+        lines = [f"robot {model.name}: {len(joints)} joints, {model.n_base} base parameters; FSNN friction with "
+                 f"{fs.n_harmonics} harmonics, ridge {fs.ridge:g} (blocked CV on the fit runs); written to "
+                 f"{args.output}",
+                 "fit runs, relative torque error per joint (%), FSNN | linear baseline:"]
+        for r in model.fit_runs:
+            lines.append(f"  {r['log']}: {_fmt_row(r['rel_err_percent'])} | {_fmt_row(r['baseline_rel_err_percent'])}")
+        lines.append("base parameters (value, standard deviation):")
+        for b in model.base_table("fsnn"):
+            lines.append(f"  {b['name']:32s} {b['value']:12.5g} +- {b['std']:.3g}")
+        return "\n".join(lines)
+
+    emit(args, payload, human)
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from ..robot import load_robot_model
+    from ._guard import guard_outputs
+
+    outs = [(k, v) for k, v in (("-o", args.output), ("--plot", args.plot)) if v]
+    if outs:
+        guard_outputs(outs, [("MODEL.json", args.model), *(("LOG", p) for p in args.logs)])
+    if args.plot and Path(args.plot).suffix.lower() not in (".svg", ".png", ".pdf"):
+        from ..errors import ParameterError
+
+        raise ParameterError(f"--plot {args.plot!r}: the figure must be .svg, .png or .pdf")
+    if args.payload < 0:
+        from ..errors import ParameterError
+
+        raise ParameterError(f"--payload must be a mass >= 0 kg, got {args.payload}")
+    model = load_robot_model(args.model)
+    preds = [model.predict(model.read_log(p, payload_mass=args.payload)) for p in args.logs]
+    runs = [p.to_dict() for p in preds]
+    if args.output:
+        import pandas as pd
+
+        from .._files import atomic_write
+
+        frames = []
+        for p in preds:
+            fr = p.to_frame()
+            fr.insert(0, "log", p.log.label)
+            frames.append(fr)
+        with atomic_write(args.output) as fh:
+            pd.concat(frames).to_csv(fh, index=False)
+    if args.plot:
+        from ..report.robot import prediction_figure, save_figure
+
+        save_figure(prediction_figure(model, preds[0]), args.plot)
+    pooled = _pooled(preds).to_dict() if len(preds) > 1 else runs[0]
+    # the top-level figures are over every sample of the logs given; "runs" has each log's own
+    payload: dict[str, Any] = {"model": str(args.model), "joints": pooled["joints"],
+                               "rel_err_percent": pooled["rel_err_percent"], "rms": pooled["rms"],
+                               "n_samples": pooled["n_samples"], "baseline": pooled["baseline"],
+                               "mean_rel_err_percent": pooled["mean_rel_err_percent"], "runs": runs,
+                               "output": args.output, "plot": args.plot}
+
+    def human() -> str:
+        lines = [f"robot {model.name}, joints: {' '.join(model.joint_names)}"]
+        for r in runs:
+            b = r["baseline"]
+            lines.append(f"{r['log']} ({r['n_samples']} samples, payload {r['payload_mass']:g} kg)")
+            lines.append(f"  rel_err_percent FSNN    {_fmt_row(r['rel_err_percent'])}   mean {r['mean_rel_err_percent']:.2f}")
+            lines.append(f"  rel_err_percent linear  {_fmt_row(b['rel_err_percent'])}   mean {b['mean_rel_err_percent']:.2f}")
+            lines.append(f"  rms N m         FSNN    {_fmt_row(r['rms'], '{:7.3f}')}")
+            lines.append(f"  rms N m         linear  {_fmt_row(b['rms'], '{:7.3f}')}")
+        return "\n".join(lines)
+
+    emit(args, payload, human)
+    return 0
+
+
+def _pooled(preds: list[Any]) -> Any:
+    """One prediction over all logs' samples (for the top-level figures)."""
+    import dataclasses
+
+    import numpy as np
+
+    first = preds[0]
+    log = dataclasses.replace(first.log, label="all", t=np.concatenate([p.log.t for p in preds]),
+                              tau=np.concatenate([p.log.tau for p in preds]),
+                              payload_mass=first.log.payload_mass)
+    tau = {k: np.concatenate([p.tau[k] for p in preds]) for k in first.tau}
+    return type(first)(log, tau, first.joint_names)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.robot_command == "fit":
+        return _fit(args)
+    return _compare(args)
