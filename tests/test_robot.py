@@ -1,0 +1,256 @@
+"""Robot stage (issue 26): regressor against Pinocchio's RNEA, IDIM on synthetic arms with known
+friction, the spec and log rules, the CLI and its bad-input table."""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pin = pytest.importorskip("pinocchio")
+
+from fsnn_toolbox.cli import main  # noqa: E402
+from fsnn_toolbox.data.rows import TruncatedLogWarning, usable_rows  # noqa: E402
+from fsnn_toolbox.errors import ConfigError, DatasetError  # noqa: E402
+from fsnn_toolbox.robot import Arm, fit_robot, load_robot_model, load_robot_spec  # noqa: E402
+
+DATA = Path(__file__).parent / "data"
+URDF = DATA / "two_link.urdf"
+GAINS = (2.0, 1.5)
+ARMATURE = (0.05, 0.02)
+LINEAR = ((1.5, 2.0, 0.3), (0.8, 1.0, -0.2))   # viscous N m s/rad, Coulomb N m, offset N m
+
+
+def _friction(v: np.ndarray, j: int, kind: str) -> np.ndarray:
+    b, fc, c = LINEAR[j]
+    f = b * v + fc * np.sign(v) + c
+    if kind == "stribeck":  # breakaway 2.5 Fc decaying over 0.15 rad/s, and a quadratic drag
+        f = f + 1.5 * fc * np.sign(v) * np.exp(-(v / 0.15) ** 2) - 1.2 * b * v * np.abs(v)
+    return f
+
+
+def _write_run(path: Path, seed: int, *, kind: str = "linear", payload: float = 0.0, n: int = 3000,
+               cut_last: bool = False) -> None:
+    """A jittered headerless log: t, q1, q2, v1, v2, current1, current2."""
+    rng = np.random.default_rng(seed)
+    model = pin.buildModelFromUrdf(str(URDF))
+    if payload:
+        fid = model.getFrameId("flange")
+        fr = model.frames[fid]
+        model.appendBodyToJoint(fr.parentJoint, pin.Inertia(payload, np.zeros(3), np.zeros((3, 3))), fr.placement)
+    data = model.createData()
+    t = 0.01 * np.arange(n) + rng.uniform(-0.002, 0.002, n)
+    t[0] = 0.0
+    amp = rng.uniform(0.4, 0.9, (2, 3))
+    fr_ = rng.uniform(0.15, 0.6, (2, 3))
+    ph = rng.uniform(0, 2 * np.pi, (2, 3))
+    w = 2 * np.pi * fr_
+    q = np.stack([(amp[j] * np.sin(w[j] * t[:, None] + ph[j])).sum(1) for j in range(2)], 1)
+    v = np.stack([(amp[j] * w[j] * np.cos(w[j] * t[:, None] + ph[j])).sum(1) for j in range(2)], 1)
+    a = np.stack([(-amp[j] * w[j] ** 2 * np.sin(w[j] * t[:, None] + ph[j])).sum(1) for j in range(2)], 1)
+    tau = np.array([pin.rnea(model, data, q[k], v[k], a[k]) for k in range(n)])
+    tau += a * np.array(ARMATURE) + np.stack([_friction(v[:, j], j, kind) for j in range(2)], 1)
+    cur = tau / np.array(GAINS) + rng.normal(0, 0.01, tau.shape)
+    rows = np.column_stack([t + 100.0, q, v, cur])
+    lines = [",".join(f"{x:.6f}" for x in r) for r in rows]
+    if cut_last:
+        lines[-1] = ",".join(lines[-1].split(",")[:4])
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _spec(folder: Path, runs: list[tuple[str, float]], *, extra: str = "", robot_extra: str = 'flange = "flange"',
+          urdf: str | None = None) -> Path:
+    text = f"""[robot]
+name = "two"
+urdf = "{urdf or URDF}"
+drive_gains = [{GAINS[0]}, {GAINS[1]}]
+{robot_extra}
+[log]
+format = "csv"
+header = false
+time = 1
+position = [2, 3]
+velocity = [4, 5]
+current = [6, 7]
+{extra}
+"""
+    for f, m in runs:
+        text += f'[[run]]\nfile = "{f}"\n' + (f"payload_mass = {m}\n" if m else "")
+    p = folder / "two.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.fixture(scope="module")
+def linear_arm(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
+    d = tmp_path_factory.mktemp("arm")
+    _write_run(d / "a.csv", 1)
+    _write_run(d / "b.csv", 2, payload=0.7)
+    _write_run(d / "c.csv", 3)
+    spec = load_robot_spec(_spec(d, [("a.csv", 0.0), ("b.csv", 0.7)],
+                                 extra="[friction]\nn_harmonics = [2, 3]\nridge = [1e-8, 1e-6]\nstick_velocity = 0.0"))
+    return d, fit_robot(spec)
+
+
+def test_regressor_times_urdf_parameters_is_rnea() -> None:
+    """The regressor (per sample, Pinocchio) with the URDF's standard parameters reproduces
+    RNEA, and the payload term reproduces RNEA of the arm with the mass appended."""
+    arm = Arm.from_urdf(URDF, flange="flange")
+    rng = np.random.default_rng(0)
+    q, v, a = (rng.normal(size=(5, 2)) for _ in range(3))
+    Y = arm.regressor(q, v, a)
+    model = pin.buildModelFromUrdf(str(URDF))
+    data = model.createData()
+    tau = np.array([pin.rnea(model, data, q[k], v[k], a[k]) for k in range(5)])
+    np.testing.assert_allclose(Y @ arm.nominal_params(), tau, rtol=1e-10, atol=1e-10)
+    fr = model.frames[model.getFrameId("flange")]
+    model.appendBodyToJoint(fr.parentJoint, pin.Inertia(0.9, np.zeros(3), np.zeros((3, 3))), fr.placement)
+    data = model.createData()
+    tau_l = np.array([pin.rnea(model, data, q[k], v[k], a[k]) for k in range(5)])
+    np.testing.assert_allclose(Y @ (arm.nominal_params() + arm.payload_params(0.9)), tau_l, rtol=1e-10, atol=1e-10)
+
+
+def test_base_parameters_count_and_grouping(linear_arm: tuple[Path, object]) -> None:
+    """A planar 2R arm about parallel axes has 8 base parameters with both rotor inertias
+    (textbook: 4 per link minus the 2 that gravity and the axis make collinear): the grouping
+    reproduces the full regressor's torque."""
+    _, model = linear_arm
+    arm = model.arm  # type: ignore[attr-defined]
+    base = model.base  # type: ignore[attr-defined]
+    rng = np.random.default_rng(5)
+    q, v, a = (rng.normal(size=(50, 2)) for _ in range(3))
+    Y = arm.regressor(q, v, a)
+    W = np.concatenate([Y, np.stack([np.diag(r) for r in a])], axis=2)
+    pi = np.concatenate([arm.nominal_params(), ARMATURE])
+    beta = pi[list(base.index)] + base.grouping @ pi[list(base.dependent)]
+    np.testing.assert_allclose(W[:, :, list(base.index)] @ beta, W @ pi, rtol=1e-8, atol=1e-8)
+    assert len(base.index) == 7  # planar 2R about y: m-c terms and Iyy of each link, one armature merged
+
+
+def test_linear_friction_and_torque_recovered(linear_arm: tuple[Path, object]) -> None:
+    d, model = linear_arm
+    fl = model.friction_weights("linear")  # type: ignore[attr-defined]
+    for j in range(2):
+        np.testing.assert_allclose(fl[j], LINEAR[j], rtol=0.05, atol=0.03)
+    pred = model.predict(model.read_log(d / "c.csv"))  # type: ignore[attr-defined]
+    f = pred.figures()
+    assert max(f["linear"]["rel_err_percent"]) < 4.0
+    assert max(f["fsnn"]["rel_err_percent"]) < 4.5
+    # a payload left out is seen: the same run with 0.7 kg predicted without it is worse
+    with_p = model.predict(model.read_log(d / "b.csv", payload_mass=0.7)).figures()  # type: ignore[attr-defined]
+    without = model.predict(model.read_log(d / "b.csv")).figures()  # type: ignore[attr-defined]
+    assert max(with_p["fsnn"]["rel_err_percent"]) < 4.5
+    assert min(without["fsnn"]["rel_err_percent"]) > 2 * max(with_p["fsnn"]["rel_err_percent"])
+
+
+@pytest.mark.slow
+def test_fsnn_beats_linear_on_stribeck_friction(tmp_path: Path) -> None:
+    """With breakaway friction and quadratic drag (not in the linear model) the FSNN predicts an
+    unseen run better; with linear friction (above) it does not lose."""
+    for i, s in enumerate((11, 12, 13)):
+        _write_run(tmp_path / f"s{i}.csv", s, kind="stribeck")
+    spec = load_robot_spec(_spec(tmp_path, [("s0.csv", 0.0), ("s1.csv", 0.0)],
+                                 extra="[friction]\nn_harmonics = [3, 5, 8]\nstick_velocity = 0.0"))
+    model = fit_robot(spec)
+    f = model.predict(model.read_log(tmp_path / "s2.csv")).figures()
+    assert all(a < 0.7 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
+
+
+def test_model_file_round_trip(linear_arm: tuple[Path, object], tmp_path: Path) -> None:
+    d, model = linear_arm
+    p = tmp_path / "m.json"
+    model.save(p)  # type: ignore[attr-defined]
+    back = load_robot_model(p)
+    log = back.read_log(d / "c.csv")
+    a = model.predict(log).tau  # type: ignore[attr-defined]
+    b = back.predict(log).tau
+    for k in a:
+        np.testing.assert_array_equal(a[k], b[k])
+    doc = json.loads(p.read_text())
+    assert doc["schema_version"] == 1 and "layout" in doc
+    doc["schema_version"] = 99
+    p.write_text(json.dumps(doc))
+    with pytest.raises(Exception, match="schema_version 99"):
+        load_robot_model(p)
+
+
+def test_short_last_row_read_with_warning_short_middle_row_error(tmp_path: Path) -> None:
+    assert usable_rows([3, 3, 3], 3, "x.csv") == 3
+    with pytest.warns(TruncatedLogWarning, match=r"x\.csv: line 3 "):
+        assert usable_rows([3, 3, 1], 3, "x.csv") == 2
+    with pytest.raises(DatasetError, match=r"x\.csv: line 2 has 1 field"):
+        usable_rows([3, 1, 3], 3, "x.csv")
+    _write_run(tmp_path / "cut.csv", 4, n=400, cut_last=True)
+    arm_spec = load_robot_spec(_spec(tmp_path, [("cut.csv", 0.0)]))
+    from fsnn_toolbox.robot import read_robot_log
+
+    with pytest.warns(TruncatedLogWarning, match=r"cut\.csv: line 400 has 4 of 7 fields"):
+        read_robot_log(tmp_path / "cut.csv", arm_spec.layout, n_joints=2, drive_gains=GAINS)
+
+
+def _cli(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rc = main(list(argv))
+    out, err = capsys.readouterr()
+    return rc, out, err
+
+
+def test_cli_fit_and_compare_json(linear_arm: tuple[Path, object], tmp_path: Path,
+                                  capsys: pytest.CaptureFixture[str]) -> None:
+    d, _ = linear_arm
+    spec = _spec(tmp_path, [(str(d / "a.csv"), 0.0)], extra="[friction]\nn_harmonics = 2\nridge = 1e-6")
+    rc, out, err = _cli(capsys, "robot", "fit", str(spec), "-o", str(tmp_path / "m.json"), "--json")
+    assert rc == 0, err
+    fit = json.loads(out)
+    assert fit["joints"] == ["j1", "j2"] and all("std" in b for b in fit["base_parameters"])
+    rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--json",
+                        "-o", str(tmp_path / "p.csv"))
+    assert rc == 0, err
+    res = json.loads(out)
+    assert set(res) >= {"joints", "rel_err_percent", "rms", "n_samples", "baseline"}
+    assert len(res["rel_err_percent"]) == 2 and res["n_samples"] > 2000
+    assert math.isfinite(res["baseline"]["rel_err_percent"][0])
+    assert (tmp_path / "p.csv").read_text().startswith("log,t_s,j1_tau_Nm")
+
+
+def _bad(capsys: pytest.CaptureFixture[str], spec: Path, tmp_path: Path, match: str) -> None:
+    rc, out, err = _cli(capsys, "robot", "fit", str(spec), "-o", str(tmp_path / "never.json"))
+    assert rc == 2, err
+    assert out == "" and err.count("\n") == 1 and "Traceback" not in err
+    assert match in err, err
+    assert not (tmp_path / "never.json").exists()
+
+
+def test_bad_input_table(linear_arm: tuple[Path, object], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    d, _ = linear_arm
+    run = [(str(d / "a.csv"), 0.0)]
+    broken = tmp_path / "broken.urdf"
+    broken.write_text("<robot name='x'><link name='a'></robot")
+    _bad(capsys, _spec(tmp_path, run, urdf=str(broken)), tmp_path, "the URDF does not parse")
+    # joint count: a six-joint layout on a two-joint URDF
+    t = _spec(tmp_path, run).read_text().replace("position = [2, 3]", "position = [2, 3, 2, 3, 2, 3]") \
+        .replace("velocity = [4, 5]\n", "").replace("current = [6, 7]", "current = [6, 7, 6, 7, 6, 7]") \
+        .replace(f"drive_gains = [{GAINS[0]}, {GAINS[1]}]", "drive_gains = [1, 1, 1, 1, 1, 1]")
+    (tmp_path / "six.toml").write_text(t)
+    _bad(capsys, tmp_path / "six.toml", tmp_path, "6 position columns, the arm 2 joints")
+    t = _spec(tmp_path, run).read_text().replace("current = [6, 7]", "current = [6, 40]")
+    (tmp_path / "col.toml").write_text(t)
+    _bad(capsys, tmp_path / "col.toml", tmp_path, "no column 40")
+    _bad(capsys, _spec(tmp_path, [(str(d / "b.csv"), 0.7)], robot_extra=""), tmp_path,
+         "has a payload but robot.flange")
+    _bad(capsys, _spec(tmp_path, [(str(d / "b.csv"), 0.7)], robot_extra='flange = "hand"'), tmp_path,
+         "no frame 'hand'")
+
+
+def test_spec_errors_name_the_key(tmp_path: Path) -> None:
+    p = _spec(tmp_path, [("a.csv", 0.0)])
+    with pytest.raises(ConfigError, match="run.0.file 'a.csv': no such file"):
+        load_robot_spec(p)
+    p.write_text(p.read_text().replace("time = 1", "time = 0"))
+    with pytest.raises(ConfigError, match="1-based"):
+        load_robot_spec(p)
