@@ -254,3 +254,20 @@ def test_spec_errors_name_the_key(tmp_path: Path) -> None:
     p.write_text(p.read_text().replace("time = 1", "time = 0"))
     with pytest.raises(ConfigError, match="1-based"):
         load_robot_spec(p)
+
+
+def test_joint_compensator_export(linear_arm: tuple[Path, object], tmp_path: Path,
+                                  capsys: pytest.CaptureFixture[str]) -> None:
+    d, model = linear_arm
+    p = tmp_path / "m.json"
+    model.save(p)  # type: ignore[attr-defined]
+    est = model.joint_compensator("j2")  # type: ignore[attr-defined]
+    v = np.linspace(-1.0, 1.0, 41)
+    v = v[np.abs(v) > 0.05]
+    np.testing.assert_allclose(est.predict(np.column_stack([v, v])), model.friction_curve(1, v),  # type: ignore[attr-defined]
+                               atol=1e-9)
+    rc, out, err = _cli(capsys, "robot", "export", str(p), "--joint", "j2", "--out", str(tmp_path / "c"), "--json")
+    assert rc == 0, err
+    assert (tmp_path / "c" / "j2_friction.c").is_file() and "j2_friction_predict" in out
+    rc, out, err = _cli(capsys, "robot", "export", str(p), "--joint", "j9", "--out", str(tmp_path / "c"))
+    assert rc == 2 and "no joint 'j9'" in err and err.count("\n") == 1

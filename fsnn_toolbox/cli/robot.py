@@ -37,6 +37,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     c.add_argument("--plot", metavar="FIG.svg", help="per-joint torque curves of the first log (.svg/.png/.pdf)")
     c.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     c.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    e = sub.add_parser("export", help="one joint's FSNN friction as a C feed-forward compensator",
+                       description="Write NAME.h / NAME.c (fsnn export's C) for one joint's friction.")
+    e.add_argument("model", type=input_path, metavar="MODEL.json", help="model file from fsnn robot fit")
+    e.add_argument("--joint", required=True, metavar="JOINT", help="joint name (or 0-based index)")
+    e.add_argument("--out", required=True, metavar="DIR", help="folder for the .h/.c pair")
+    e.add_argument("--name", default=None, metavar="NAME", help="C prefix (default: JOINT_friction)")
+    e.add_argument("--float32", action="store_true", help="float instead of double")
+    e.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    e.add_argument("--quiet", action="store_true", help="no progress on stderr")
 
 
 def _fmt_row(values: list[float], fmt: str = "{:7.2f}") -> str:
@@ -147,7 +156,25 @@ def _pooled(preds: list[Any]) -> Any:
     return type(first)(log, tau, first.joint_names)
 
 
+def _export(args: argparse.Namespace) -> int:
+    from ..export import export_c
+    from ..robot import load_robot_model
+
+    model = load_robot_model(args.model)
+    joint: int | str = int(args.joint) if args.joint.isdigit() else args.joint
+    est = model.joint_compensator(joint)
+    jname = model.joint_names[joint] if isinstance(joint, int) and joint < len(model.joint_names) else str(joint)
+    res = export_c(est, args.out, name=args.name or f"{jname}_friction", float32=args.float32)
+    payload = {"joint": jname, "header": str(res.header), "source": str(res.source),
+               "functions": list(res.functions)}
+    emit(args, payload, f"joint {jname}: wrote {res.header} and {res.source} "
+                        "(input: the joint velocity twice, rad/s: x = {v, v}; output N m)")
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     if args.robot_command == "fit":
         return _fit(args)
+    if args.robot_command == "export":
+        return _export(args)
     return _compare(args)

@@ -154,6 +154,51 @@ class RobotModel:
         fit = self.fits[kind]
         return fit.friction[joint].curve(self.friction_weights(kind)[joint], np.asarray(v, dtype=np.float64))
 
+    def joint_compensator(self, joint: int | str, kind: str = "fsnn") -> Any:
+        """One joint's friction as a fitted :class:`~fsnn_toolbox.model.FSNNRegressor` (inputs: the
+        joint velocity, then the velocity again as the viscous term), for the C exporter.
+
+        The regressor is fitted on 2001 points of the model's own curve with the same basis, so
+        it reproduces the friction to rounding (checked; a mismatch over 1e-9 of the curve's
+        range is an error).  The stick band is not part of it: below ``stick_velocity`` the
+        compensator gives the curve's sliding value (a feed-forward should fade out there).
+
+        Parameters
+        ----------
+        joint : int or str
+            Index (log order) or name.
+        kind : {"fsnn"}
+            Only the FSNN friction exports (the linear one has no basis).
+
+        Returns
+        -------
+        FSNNRegressor
+        """
+        from ..errors import ParameterError
+        from ..model.fsnn import FSNNRegressor
+
+        names = list(self.joint_names)
+        j = names.index(joint) if isinstance(joint, str) and joint in names else joint
+        if not isinstance(j, int) or not 0 <= j < len(names):
+            raise ParameterError(f"no joint {joint!r} in the model (joints: {names})")
+        fr = self.fits[kind].friction[j]
+        if fr.basis is None or fr.position_harmonics:
+            raise ParameterError(f"joint {names[j]}: only a velocity FSNN friction exports to C")
+        b = fr.basis
+        lo, hi = b.domain[0]
+        v = np.linspace(lo, hi, 2001)
+        v = v[np.abs(v) >= fr.stick_velocity]
+        y = self.friction_curve(j, v, kind)
+        est = FSNNRegressor(b.n_harmonics[0], domain=list(b.domain), base_frequency=list(b.base_frequency),
+                            jump=[0] if b.jump else [], jump_kind=b.jump_kind,
+                            stribeck_velocity=b.stribeck_velocity[0] if b.stribeck_velocity else None,
+                            n_linear=1, input_names=[f"{names[j]}_v", f"{names[j]}_v_viscous"])
+        est.fit(np.column_stack([v, v]), y)
+        err = float(np.max(np.abs(est.predict(np.column_stack([v, v])) - y)))
+        if err > 1e-9 * max(float(np.ptp(y)), 1.0):
+            raise ParameterError(f"joint {names[j]}: the compensator differs from the curve by {err:.3g} N m")
+        return est
+
     def read_log(self, path: str | os.PathLike[str], *, payload_mass: float = 0.0,
                  payload_com: Sequence[float] = (0.0, 0.0, 0.0)) -> RobotLog:
         """Read another run of this robot with the stored layout."""
