@@ -271,3 +271,10 @@ def test_joint_compensator_export(linear_arm: tuple[Path, object], tmp_path: Pat
     assert (tmp_path / "c" / "j2_friction.c").is_file() and "j2_friction_predict" in out
     rc, out, err = _cli(capsys, "robot", "export", str(p), "--joint", "j9", "--out", str(tmp_path / "c"))
     assert rc == 2 and "no joint 'j9'" in err and err.count("\n") == 1
+
+
+def test_physical_variant_refused_not_ignored(tmp_path: Path, linear_arm: tuple[Path, object]) -> None:
+    d, _ = linear_arm
+    p = _spec(tmp_path, [(str(d / "a.csv"), 0.0)], extra="[fit]\nphysical = true")
+    with pytest.raises(ConfigError, match="fit.physical = true"):
+        load_robot_spec(p)
