@@ -278,3 +278,26 @@ def test_physical_variant_refused_not_ignored(tmp_path: Path, linear_arm: tuple[
     p = _spec(tmp_path, [(str(d / "a.csv"), 0.0)], extra="[fit]\nphysical = true")
     with pytest.raises(ConfigError, match="fit.physical = true"):
         load_robot_spec(p)
+
+
+def test_simulation_window_tracks_a_known_arm(linear_arm: tuple[Path, object]) -> None:
+    """Driven by the logged torque from the logged state, the identified 2R arm stays within a
+    about 10 mrad over 0.5 s; with the rotor inertias scaled by 4 (a wrong model) it does not."""
+    from fsnn_toolbox.robot.simulate import simulate_window
+
+    d, model = linear_arm
+    log = model.read_log(d / "c.csv")  # type: ignore[attr-defined]
+    good = simulate_window(model, log, 300, 50, kind="linear", substeps=5)
+    assert max(good["rms_rad"]) < 1.5e-2
+    bad_model = load_robot_model(_saved(model, d))
+    fit = bad_model.fits["linear"]
+    for i, name in enumerate(bad_model.base.names):
+        fit.theta[i] *= 4.0 if name.endswith("Iyy") else 1.0
+    bad = simulate_window(bad_model, log, 300, 50, kind="linear", substeps=5)
+    assert max(bad["rms_rad"]) > 3 * max(good["rms_rad"])
+
+
+def _saved(model: object, d: Path) -> Path:
+    p = d / "sim_model.json"
+    model.save(p)  # type: ignore[attr-defined]
+    return p
