@@ -15,6 +15,7 @@ from .loader import (
     load_log,
     read_header,
 )
+from .rows import TruncatedRowWarning, complete_rows, field_counts
 from .transitions import STICK_FRACTION, Transitions, exclude_transitions, find_transitions
 from .units import UNKNOWN_UNIT, axis_kind, axis_units, infer_units, ratio_unit, show_unit, unit_from_name
 from .writer import write_log
@@ -29,6 +30,9 @@ __all__ = [
     "default_cutoff",
     "sampling_frequency",
     "NonUniformSamplingWarning",
+    "TruncatedRowWarning",
+    "complete_rows",
+    "field_counts",
     "DERIVED_NAMES",
     "UNIFORM_TOLERANCE",
     "SPEC_KEYS",

@@ -27,8 +27,8 @@ column and line where it helps; nothing is returned)
   second one ``a.1``);
 - a header with no data rows, or fewer than ``min_rows`` data rows;
 - a requested column that is not in the header (the message lists those that are);
-- a ragged row: ``line N has k fields, expected n`` (too many or too few), or a blank line
-  between data rows;
+- a ragged row: ``line N has k fields, expected n`` (too many, or too few in a row that is
+  not the last), or a blank line between data rows;
 - in a *needed* column (``columns``, ``time``, ``position``): a non-numeric cell (value,
   column and line given), an empty cell, or a non-finite value (``nan``, ``NA``, ``inf``);
   other columns may hold text or gaps;
@@ -37,6 +37,12 @@ column and line where it helps; nothing is returned)
   derived from ``position``;
 - a needed column without variation (see ``must_vary``);
 - too few rows left after dropping ``edge`` samples at each end.
+
+Read up to the row before, with one warning
+-------------------------------------------
+- a **last** data row with fewer fields than the header (a logger stopped mid-write): it is
+  dropped and :class:`~fsnn_toolbox.data.TruncatedRowWarning` names the file and the line
+  (the rule of :func:`~fsnn_toolbox.data.complete_rows`, which the robot logs follow too).
 
 Bad *parameters* (a cut-off at or above the Nyquist frequency fs/2, ``decimate < 1``, ...)
 raise :class:`~fsnn_toolbox.errors.ParameterError`.  A time step that is not uniform within
@@ -61,6 +67,7 @@ from ._textscan import MAX_HEADER_BYTES, LineEndings
 from .dataset import Dataset
 from .derive import _check_order, check_cutoff, default_cutoff, default_edge, derive_signals
 from .formats import open_table
+from .rows import complete_rows, field_counts
 
 __all__ = ["load_log", "read_header", "NonUniformSamplingWarning", "DERIVED_NAMES", "UNIFORM_TOLERANCE"]
 
@@ -305,45 +312,36 @@ def _read_frame(path: Path, label: str, info: _FileInfo) -> Any:
     return frame
 
 
-def _short_lines_vectorized(path: Path, rows: np.ndarray, n_fields: int) -> np.ndarray:
-    """Field counts of the lines of data ``rows`` in a file without quotes (numpy, no loop)."""
-    data = path.read_bytes()
-    if data.startswith(_BOM):
-        data = data[len(_BOM):]
-    arr = np.frombuffer(data, dtype=np.uint8)
-    ends = np.flatnonzero(arr == 10)
-    if ends.size == 0 or ends[-1] != arr.size - 1:
-        ends = np.r_[ends, arr.size]
-    starts = np.r_[0, ends[:-1] + 1]
-    commas = np.flatnonzero(arr == 44)
-    k = rows + 1  # data row i is line i + 2, i.e. index i + 1 of the line list
-    return np.searchsorted(commas, ends[k]) - np.searchsorted(commas, starts[k]) + 1
+def _check_short_rows(frame: Any, lines: _Lines, label: str, info: _FileInfo) -> Any:
+    """Rows with too few fields leave the last column missing; check those lines.
 
-
-def _check_short_rows(frame: Any, lines: _Lines, label: str, info: _FileInfo) -> None:
-    """Rows with too few fields leave the last column missing; check those lines."""
+    The rule is :func:`~fsnn_toolbox.data.rows.complete_rows`: a short last row is dropped
+    (one warning), a short row elsewhere is an error.  Returns the frame to read.
+    """
     n_fields = len(info.header)
     last = frame.iloc[:, -1]
     cand = np.flatnonzero(last.isna().to_numpy())
     if cand.size == 0:
-        return
+        return frame
     if cand.size > 1000 and not info.has_quote:
         # a mostly-empty last column: count commas with numpy instead of reading lines
-        counts = _short_lines_vectorized(lines.path, cand, n_fields)
-        cand = cand[counts < n_fields]
+        counts = field_counts(lines.path, skip=1)
+        cand = cand[cand < counts.size]
+        cand = cand[counts[cand] < n_fields]
         if cand.size == 0:
-            return
+            return frame
         cand = cand[:1]
     got = lines.get(int(i) + 2 for i in cand)
+    n_rows = int(frame.shape[0])
     for i in cand:
-        line = int(i) + 2
-        text = got.get(line, "")
-        cnt = _field_count(text)
-        if cnt == 0:
-            raise _fail(label, f"line {line} is empty (expected {n_fields} fields)")
+        cnt = _field_count(got.get(int(i) + 2, ""))
         if cnt < n_fields:
-            raise _fail(label, f"line {line} has {cnt} field{'s' if cnt != 1 else ''}, "
-                               f"expected {n_fields} (as in the header)")
+            # rows before the first short one are complete; the rule needs no more
+            counts = np.full(n_rows, n_fields, dtype=np.int64)
+            counts[int(i)] = cnt
+            keep = complete_rows(counts, n_fields, label=label, first_line=2)
+            return frame.iloc[:keep]
+    return frame
 
 
 def _cell(lines: _Lines, line: int, j: int) -> str | None:
@@ -599,7 +597,8 @@ def load_log(
         if n_rows == 0:
             raise _fail(label, "has a header but no data rows")
         lines = _Lines(p)
-        _check_short_rows(frame, lines, label, info)
+        frame = _check_short_rows(frame, lines, label, info)
+        n_rows = int(frame.shape[0])
         if n_rows < min_rows:
             raise _fail(label, f"has {n_rows} data rows, expected at least {min_rows}")
         data = {}
