@@ -6,18 +6,23 @@ See :mod:`fsnn_toolbox.data.loader` for what is cleaned and what is refused.
 
 from __future__ import annotations
 
-from .dataset import SPEC_KEYS, Dataset
-from .derive import default_cutoff, default_edge, derive_signals, sampling_frequency
-from .loader import (
-    DERIVED_NAMES,
-    UNIFORM_TOLERANCE,
-    NonUniformSamplingWarning,
-    load_log,
-    read_header,
-)
-from .transitions import STICK_FRACTION, Transitions, exclude_transitions, find_transitions
-from .units import UNKNOWN_UNIT, axis_kind, axis_units, infer_units, ratio_unit, show_unit, unit_from_name
-from .writer import write_log
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_face
+
+if TYPE_CHECKING:
+    from .dataset import SPEC_KEYS, Dataset
+    from .derive import default_cutoff, default_edge, derive_signals, sampling_frequency
+    from .loader import (
+        DERIVED_NAMES,
+        UNIFORM_TOLERANCE,
+        NonUniformSamplingWarning,
+        load_log,
+        read_header,
+    )
+    from .transitions import STICK_FRACTION, Transitions, exclude_transitions, find_transitions
+    from .units import UNKNOWN_UNIT, axis_kind, axis_units, infer_units, ratio_unit, show_unit, unit_from_name
+    from .writer import write_log
 
 __all__ = [
     "Dataset",
@@ -44,3 +49,5 @@ __all__ = [
     "ratio_unit",
     "show_unit",
 ]
+
+__getattr__, __dir__ = lazy_face(__name__, __file__)

@@ -7,20 +7,25 @@ this package costs only numpy.
 
 from __future__ import annotations
 
-from .bounds import LAWS, UltimateBounds, kv_min, ultimate_bounds
-from .certificate import Certificate, lyapunov_certificate, lyapunov_derivative
-from .check import Check, GainCheck, check_gains
-from .eps import EpsBound, eps_from_model, eps_from_residuals, eps_sup, weight_bound
-from .errorloop import ErrorLoop, error_loop, error_loop_system, l1_norms_closed_form
-from .gains import GainDesign, design_gains
-from .loop import LoopDescription
-from .sampled import (
-    SampledBound,
-    sampled_adaptation_bound,
-    sampled_loop_matrix,
-    sampled_spectral_radius,
-)
-from .simcheck import SimulationCheck, crosscheck_simulation
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_face
+
+if TYPE_CHECKING:
+    from .bounds import LAWS, UltimateBounds, kv_min, ultimate_bounds
+    from .certificate import Certificate, lyapunov_certificate, lyapunov_derivative
+    from .check import Check, GainCheck, check_gains
+    from .eps import EpsBound, eps_from_model, eps_from_residuals, eps_sup, weight_bound
+    from .errorloop import ErrorLoop, error_loop, error_loop_system, l1_norms_closed_form
+    from .gains import GainDesign, design_gains
+    from .loop import LoopDescription
+    from .sampled import (
+        SampledBound,
+        sampled_adaptation_bound,
+        sampled_loop_matrix,
+        sampled_spectral_radius,
+    )
+    from .simcheck import SimulationCheck, crosscheck_simulation
 
 __all__ = [
     "LoopDescription",
@@ -52,3 +57,5 @@ __all__ = [
     "sampled_loop_matrix",
     "sampled_spectral_radius",
 ]
+
+__getattr__, __dir__ = lazy_face(__name__, __file__)

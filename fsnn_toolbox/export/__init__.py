@@ -7,29 +7,34 @@ only to compile and verify, not to generate.
 
 from __future__ import annotations
 
-from .build import (
-    STRICT_FLAGS,
-    ControllerLibrary,
-    VerifyResult,
-    compile_object,
-    compile_shared,
-    find_c_compiler,
-    load_controller_library,
-    load_model_library,
-    object_sizes,
-    relative_difference,
-    sample_inputs,
-    verify_model_export,
-)
-from .ccode import (
-    ONLINE_LAWS,
-    SUPPORTED_CONTROLLERS,
-    ExportResult,
-    export_c,
-    export_controller_c,
-    feature_flops,
-    weight_law_for,
-)
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_face
+
+if TYPE_CHECKING:
+    from .build import (
+        STRICT_FLAGS,
+        ControllerLibrary,
+        VerifyResult,
+        compile_object,
+        compile_shared,
+        find_c_compiler,
+        load_controller_library,
+        load_model_library,
+        object_sizes,
+        relative_difference,
+        sample_inputs,
+        verify_model_export,
+    )
+    from .ccode import (
+        ONLINE_LAWS,
+        SUPPORTED_CONTROLLERS,
+        ExportResult,
+        export_c,
+        export_controller_c,
+        feature_flops,
+        weight_law_for,
+    )
 
 __all__ = [
     "ExportResult",
@@ -52,3 +57,5 @@ __all__ = [
     "sample_inputs",
     "verify_model_export",
 ]
+
+__getattr__, __dir__ = lazy_face(__name__, __file__)

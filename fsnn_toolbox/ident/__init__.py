@@ -11,10 +11,15 @@ results.
 
 from __future__ import annotations
 
-from .compare import MODES, CompareResult, compare_log
-from .identify import CRITERIA, IdentResult, ModelScore, identify_log, load_series
-from .oe import OEInfo, SimSeries, refine_simulation, simulation_error, windows
-from .structures import BASELINES, CoulombViscousOffset, DirectionDependent, FSNNStructure, Structure
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_face
+
+if TYPE_CHECKING:
+    from .compare import MODES, CompareResult, compare_log
+    from .identify import CRITERIA, IdentResult, ModelScore, identify_log, load_series
+    from .oe import OEInfo, SimSeries, refine_simulation, simulation_error, windows
+    from .structures import BASELINES, CoulombViscousOffset, DirectionDependent, FSNNStructure, Structure
 
 __all__ = [
     "compare_log", "CompareResult", "MODES", "identify_log", "IdentResult", "ModelScore",
@@ -22,3 +27,5 @@ __all__ = [
     "OEInfo", "Structure", "FSNNStructure", "CoulombViscousOffset", "DirectionDependent",
     "BASELINES",
 ]
+
+__getattr__, __dir__ = lazy_face(__name__, __file__)

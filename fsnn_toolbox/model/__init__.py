@@ -1,16 +1,27 @@
-"""Model stage: the Fourier basis, FSNN fitting, learning-rate bounds, metrics, model files."""
+"""Model stage: the Fourier basis, FSNN fitting, learning-rate bounds, metrics, model files.
 
-from .basis import FourierBasis, n_neurons, structural_phi_norm_sq
-from .fsnn import FSNNRegressor
-from .lr import (
-    DEFAULT_LEARNING_RATE_FRACTION,
-    LearningRateBounds,
-    delta_rule_bound,
-    learning_rate_bounds,
-)
-from .lstsq import LstsqInfo, NormalEquations
-from .metrics import FitMetrics, fit_metrics, residual_autocorrelation
-from .modelfile import SavedModel, load_model, save_model
+Lazy (PEP 562, :mod:`fsnn_toolbox._lazy`): importing the stage or one of its modules loads
+no other module of it (scikit-learn and numba come with the regressor and the kernels).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_face
+
+if TYPE_CHECKING:
+    from .basis import FourierBasis, n_neurons, structural_phi_norm_sq
+    from .fsnn import FSNNRegressor
+    from .lr import (
+        DEFAULT_LEARNING_RATE_FRACTION,
+        LearningRateBounds,
+        delta_rule_bound,
+        learning_rate_bounds,
+    )
+    from .lstsq import LstsqInfo, NormalEquations
+    from .metrics import FitMetrics, fit_metrics, residual_autocorrelation
+    from .modelfile import SavedModel, load_model, save_model
 
 __all__ = [
     "FourierBasis",
@@ -30,3 +41,5 @@ __all__ = [
     "load_model",
     "save_model",
 ]
+
+__getattr__, __dir__ = lazy_face(__name__, __file__)

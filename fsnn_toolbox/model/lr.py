@@ -29,7 +29,6 @@ import numpy as np
 from .._repr import short_repr
 from ..errors import ParameterError
 from .basis import FourierBasis
-from .lstsq import NormalEquations
 
 __all__ = ["LearningRateBounds", "learning_rate_bounds", "sup_feature_norm_sq",
            "DEFAULT_LEARNING_RATE_FRACTION", "delta_rule_bound"]
@@ -201,6 +200,8 @@ def learning_rate_bounds(
         raise ParameterError("data-driven learning-rate bounds need at least one sample")
     Lm = np.zeros((n, 0)) if L is None else np.asarray(L, dtype=float).reshape(n, -1)
     if gram is None:
+        from .lstsq import NormalEquations  # scipy.linalg: not for the bounds without data
+
         basis.check_memory(min(n, 65536), what="compute R = E[phi phi^T]")
         ne = NormalEquations(basis.n_neurons + n_lin)
         ne.add_stream(lambda a, b, buf: basis.features(X[a:b], Lm[a:b], buf), np.zeros(n))

@@ -12,27 +12,33 @@ Examples
 
 from __future__ import annotations
 
-from .recipe import (
-    BASELINE_MODELS,
-    ChecksSpec,
-    ClosedLoopSpec,
-    DataSpec,
-    FitSpec,
-    Recipe,
-    RunSpec,
-    load_recipe,
-    recipe_from_dict,
-)
-from .render import (
-    FORMATS,
-    PDF_INSTALL_HINT,
-    ReportOutput,
-    build_report,
-    default_out_dir,
-    html_to_pdf,
-    render_html,
-)
-from .study import Baseline, FitPart, RunPart, Study, VerdictRow, run_study
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_face
+
+if TYPE_CHECKING:
+    from .figures import Figure, make_figures
+    from .recipe import (
+        BASELINE_MODELS,
+        ChecksSpec,
+        ClosedLoopSpec,
+        DataSpec,
+        FitSpec,
+        Recipe,
+        RunSpec,
+        load_recipe,
+        recipe_from_dict,
+    )
+    from .render import (
+        FORMATS,
+        PDF_INSTALL_HINT,
+        ReportOutput,
+        build_report,
+        default_out_dir,
+        html_to_pdf,
+        render_html,
+    )
+    from .study import Baseline, FitPart, RunPart, Study, VerdictRow, run_study
 
 __all__ = [
     "Recipe", "DataSpec", "FitSpec", "ChecksSpec", "RunSpec", "ClosedLoopSpec", "BASELINE_MODELS",
@@ -41,11 +47,4 @@ __all__ = [
     "ReportOutput", "default_out_dir", "FORMATS", "PDF_INSTALL_HINT",
 ]
 
-
-def __getattr__(name: str):  # noqa: ANN202
-    # figures import matplotlib's Figure machinery only when asked for
-    if name in ("make_figures", "Figure"):
-        from . import figures
-
-        return getattr(figures, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, __dir__ = lazy_face(__name__, __file__)

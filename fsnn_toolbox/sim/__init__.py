@@ -1,32 +1,42 @@
 """sim stage: friction models, the wheel plant, controllers and weight laws, the compiled
 closed-loop kernel, scenarios (TOML), the paper's study and python-control blocks.
 
-Heavy optional imports (python-control, pandas) happen inside the functions that need them.
+Lazy (PEP 562, :mod:`fsnn_toolbox._lazy`): importing the stage or one of its modules loads
+no other module of it; numba, python-control and pandas are imported when first used.
 """
 
 from __future__ import annotations
 
-from .controllers import CONTROLLER_KINDS, FSNN_INPUTS, Controller
-from .convergence import Convergence, ConvergenceCriterion, reference_period, weights_convergence
-from .friction import (
-    FRICTION_MODELS,
-    LUGRE_1995,
-    Coulomb,
-    FrictionFit,
-    FrictionModel,
-    Karnopp,
-    LuGre,
-    Stribeck,
-    TanhCoulomb,
-    TanhStribeck,
-    Viscous,
-    friction_from_dict,
-)
-from .laws import LearningGain, WeightLaw
-from .plant import Plant
-from .scenario import Scenario, TimeBase, builtin_scenarios, load_scenario, scenario_from_dict
-from .signals import Signal
-from .simulator import BatchResult, SimulationResult, sampled_loop_factor, simulate, simulate_batch
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_face
+
+if TYPE_CHECKING:
+    from .compensator import compensator_nlsys, fsnn_compensator
+    from .controllers import CONTROLLER_KINDS, FSNN_INPUTS, Controller
+    from .convergence import Convergence, ConvergenceCriterion, reference_period, weights_convergence
+    from .friction import (
+        FRICTION_MODELS,
+        LUGRE_1995,
+        Coulomb,
+        FrictionFit,
+        FrictionModel,
+        Karnopp,
+        LuGre,
+        Stribeck,
+        TanhCoulomb,
+        TanhStribeck,
+        Viscous,
+        friction_from_dict,
+    )
+    from .laws import LearningGain, WeightLaw
+    from .paper import PaperStudy, learning_rate_sweep, run_paper_study
+    from .pcontrol import closed_loop_nlsys, controller_nlsys, initial_state, plant_nlsys
+    from .plant import Plant
+    from .scenario import Scenario, TimeBase, builtin_scenarios, load_scenario, scenario_from_dict
+    from .signals import Signal
+    from .simulator import BatchResult, SimulationResult, sampled_loop_factor, simulate, simulate_batch
+    from .transfer import TransferCase, TransferResult, transfer_test
 
 __all__ = [
     "FrictionModel", "FrictionFit", "Coulomb", "Viscous", "Stribeck", "Karnopp", "LuGre",
@@ -40,22 +50,4 @@ __all__ = [
     "fsnn_compensator", "compensator_nlsys",
 ]
 
-
-def __getattr__(name: str):  # noqa: ANN202
-    if name in ("transfer_test", "TransferResult", "TransferCase"):
-        from . import transfer
-
-        return getattr(transfer, name)
-    if name in ("run_paper_study", "PaperStudy", "paper_scenario", "learning_rate_sweep"):
-        from . import paper
-
-        return getattr(paper, name)
-    if name in ("plant_nlsys", "controller_nlsys", "closed_loop_nlsys", "initial_state"):
-        from . import pcontrol
-
-        return getattr(pcontrol, name)
-    if name in ("fsnn_compensator", "compensator_nlsys"):
-        from . import compensator
-
-        return getattr(compensator, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, __dir__ = lazy_face(__name__, __file__)

@@ -7,8 +7,14 @@ inside the functions that use them.
 
 from __future__ import annotations
 
-from .spec import DISTRIBUTIONS, FIGURES, SweepParameter, SweepSpec, load_sweep, sweep_from_dict
-from .summary import RobustnessSummary, read_summary, spearman, summarize
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_face
+
+if TYPE_CHECKING:
+    from .runner import SweepResult, read_runs, result_format, run_chunk, run_sweep
+    from .spec import DISTRIBUTIONS, FIGURES, SweepParameter, SweepSpec, load_sweep, sweep_from_dict
+    from .summary import RobustnessSummary, read_summary, spearman, summarize
 
 __all__ = [
     "DISTRIBUTIONS", "FIGURES", "SweepParameter", "SweepSpec", "load_sweep", "sweep_from_dict",
@@ -16,10 +22,4 @@ __all__ = [
     "read_runs", "result_format",
 ]
 
-
-def __getattr__(name: str):  # noqa: ANN202
-    if name in ("run_sweep", "run_chunk", "SweepResult", "read_runs", "result_format"):
-        from . import runner
-
-        return getattr(runner, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+__getattr__, __dir__ = lazy_face(__name__, __file__)
