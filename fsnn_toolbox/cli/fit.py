@@ -110,6 +110,17 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--ridge", type=finite_float, default=0.0, metavar="A", help="ridge penalty A||w||^2 (default 0)")
     p.add_argument(
+        "--shape",
+        metavar="SPEC",
+        help="shape constraints on the friction curve (one basis input), comma-separated: physical "
+        "(= dissipative,monotone), dissipative, monotone, monotone-from=V, max-negative-slope=S, "
+        "edge-slope=S, edge-fraction=X, stick-band=V, odd, independent, bias (keep the bias neuron), "
+        "grid=K; least squares becomes a QP (CasADi qpOASES), the delta rule is projected",
+    )
+    p.add_argument("--smoothness", type=finite_float, default=0.0, metavar="A",
+                   help="curvature penalty A n mean((W^2 f'')^2) on the friction curve (least squares; "
+                   "default 0): an alternative to cutting harmonics")
+    p.add_argument(
         "--unit",
         action="append",
         type=_unit,
@@ -202,10 +213,41 @@ def _human(ident, out: str) -> str:  # noqa: ANN001
             f"RMSE {j['rmse_without_jump']:.4g} -> {j['rmse_with_jump']:.4g} {tu}, "
             f"max|err| {j['max_abs_error_without_jump']:.4g} -> {j['max_abs_error_with_jump']:.4g} {tu}"
         )
+    info = getattr(res.model, "shape_info_", None)
+    if res.model.shape is not None or info is not None:
+        from ..model.shape import ShapeSpec
+
+        spec = ShapeSpec.coerce(res.model.shape)
+        lines.append("  shape: " + (spec.describe() if spec else "none")
+                     + (f"; smoothness {res.model.smoothness:g}" if res.model.smoothness else ""))
+        if info is not None:
+            lines.append("  " + info.summary()
+                         + (" (least-squares fit, before the simulation refinement)"
+                            if ident.criterion == "simulation" else ""))
     if d["lstsq"] and d["lstsq"]["solver"] != "cholesky":
         lines.append(f"  solved by {d['lstsq']['solver']}: minimum-norm weights in the "
                      f"{d['lstsq']['rank']} determined directions")
     return "\n".join(lines)
+
+
+def _shape_kwargs(args: argparse.Namespace) -> dict:
+    from ..errors import ParameterError
+    from ..model.shape import ShapeSpec
+
+    out: dict = {}
+    if args.shape is not None:
+        if len(args.inputs) != 1:
+            raise ParameterError(f"--shape needs one --input (the velocity), got {len(args.inputs)}")
+        out["shape"] = ShapeSpec.parse(args.shape)
+    if args.smoothness:
+        if args.smoothness < 0:
+            raise ParameterError(f"--smoothness must be >= 0, got {args.smoothness}")
+        if len(args.inputs) != 1:
+            raise ParameterError(f"--smoothness needs one --input (the velocity), got {len(args.inputs)}")
+        if args.method != "lstsq":
+            raise ParameterError("--smoothness is a least-squares penalty: drop --method delta")
+        out["smoothness"] = float(args.smoothness)
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
@@ -269,8 +311,13 @@ def run(args: argparse.Namespace) -> int:
         learning_rate_fraction=args.learning_rate_fraction,
         epochs=args.epochs,
         random_state=args.seed,
+        **_shape_kwargs(args),
     )
     res.save(args.output)
     payload = {"model": str(args.output), **res.to_dict()}
+    info = getattr(res.fit.model, "shape_info_", None)
+    payload["shape"] = {"spec": res.fit.document["estimator"].get("shape"),
+                        "smoothness": float(args.smoothness),
+                        "solve": info.to_dict() if info is not None else None}
     emit(args, payload, lambda: _human(res, args.output))
     return 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,6 +52,7 @@ def run_delta_rule(
     rng: np.random.Generator | None = None,
     tol: float = 0.0,
     patience: int = 3,
+    project: Callable[[np.ndarray], None] | None = None,
 ) -> DeltaRuleResult:
     """Run the delta rule from ``weights`` (updated in place) for up to ``epochs`` epochs.
 
@@ -77,6 +79,9 @@ def run_delta_rule(
     tol, patience : float, int
         Early stop when ``(loss_prev - loss) / loss_prev < tol`` for ``patience``
         consecutive epochs (``tol = 0`` disables it).
+    project : callable, optional
+        Called with the weights (to change in place) after every epoch: the projection onto
+        a constraint set (the projected delta rule of a shaped fit).
 
     Returns
     -------
@@ -114,6 +119,8 @@ def run_delta_rule(
                 "use a learning rate below the maximum permissible one "
                 "(learning_rate_fraction < 1)"
             )
+        if project is not None:
+            project(weights)
         loss = 0.5 * sse / max(n, 1)
         if out.loss_history and tol > 0:
             prev = out.loss_history[-1]

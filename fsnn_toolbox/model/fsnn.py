@@ -137,6 +137,17 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
         Epochs below ``tol`` before stopping.
     input_names : sequence of str, optional
         Names of the columns of ``X`` (taken from a DataFrame's columns by default).
+    shape : ShapeSpec, dict or str, optional
+        Shape constraints on the friction curve (one-input basis): dissipative, non-decreasing
+        beyond a Stribeck velocity or a bounded negative slope, a minimum slope at the domain
+        edges, odd symmetry, no bias neuron unless asked (see
+        :class:`~fsnn_toolbox.model.shape.ShapeSpec`).  Least squares becomes a QP
+        (:func:`~fsnn_toolbox.model.shape.solve_shaped_normal`); the delta rule is projected
+        onto the same polyhedron after every epoch.
+    smoothness : float, default 0.0
+        Weight of the curvature penalty ``smoothness * n * mean((W^2 f'')^2)`` (least squares,
+        one-input basis; see :func:`~fsnn_toolbox.model.shape.smoothness_penalty`): an
+        alternative to cutting harmonics.
 
     Attributes
     ----------
@@ -164,6 +175,10 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
         Delta-rule epochs run (0 for least squares).
     jump_effect_ : dict or None
         Training RMSE and max error with and without the jump neurons.
+    shape_info_ : ShapedInfo or None
+        How the shaped (or smoothed) least squares was solved, which constraints are active.
+    constraints_ : ShapeConstraints or None
+        The shape's constraints on ``weights_`` (basis neurons, then free linear terms).
 
     Examples
     --------
@@ -206,6 +221,8 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
         tol: float = 1e-6,
         patience: int = 3,
         input_names: Sequence[str] | None = None,
+        shape: Any = None,
+        smoothness: float = 0.0,
     ) -> None:
         self.n_harmonics = n_harmonics
         self.form = form
@@ -227,6 +244,8 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
         self.tol = tol
         self.patience = patience
         self.input_names = input_names
+        self.shape = shape
+        self.smoothness = smoothness
 
     # ------------------------------------------------------------ sklearn plumbing
     @classmethod
@@ -279,7 +298,7 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
             or self.n_linear < 0
         ):
             raise param_error(own, "n_linear", "an int in [0, inf)", self.n_linear)
-        for name, lo in (("ridge", 0.0), ("margin", 0.0), ("tol", 0.0)):
+        for name, lo in (("ridge", 0.0), ("margin", 0.0), ("tol", 0.0), ("smoothness", 0.0)):
             v = getattr(self, name)
             if (
                 not isinstance(v, (int, float, np.floating, np.integer))
@@ -308,6 +327,46 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
                 raise param_error(own, name, "an int in [1, inf)", v)
         if self.stribeck_velocity is not None and not (self.stribeck_velocity > 0):
             raise param_error(own, "stribeck_velocity", "a float in (0, inf) or None", self.stribeck_velocity)
+        if self.smoothness and self.method != "lstsq":
+            raise ParameterError("FSNNRegressor: smoothness is a least-squares penalty (method='lstsq')")
+        if self.shape is not None:
+            from .shape import ShapeSpec
+
+            ShapeSpec.coerce(self.shape)
+
+    def _shape_setup(self, basis: FourierBasis, n_lin: int) -> None:
+        """The constraints (and smoothness penalty) of the fitted basis."""
+        self.constraints_ = None
+        self._penalty = None
+        if self.shape is not None:
+            from .shape import shape_constraints
+
+            self.constraints_ = shape_constraints(basis, self.shape, n_linear=n_lin)
+        if self.smoothness:
+            from .shape import ShapeSpec, smoothness_penalty
+
+            sp = ShapeSpec.coerce(self.shape)
+            self._penalty = smoothness_penalty(basis, grid=sp.grid if sp else 401, n_linear=n_lin)
+
+    def _solve(self, ne: NormalEquations) -> None:
+        """Weights from the normal equations: plain least squares, or the shaped QP."""
+        import warnings
+
+        from ..errors import IllConditionedWarning
+
+        if self.constraints_ is None and self._penalty is None:
+            self.weights_, self.lstsq_info_ = ne.solve(self.ridge)
+            return
+        from .shape import solve_shaped_normal
+
+        # the unconstrained solve only for its conditioning figures (reported as before)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", IllConditionedWarning)
+            _, self.lstsq_info_ = ne.solve(self.ridge)
+        pen = None if self._penalty is None else float(self.smoothness) * ne.n_samples * self._penalty
+        self.weights_, self.shape_info_ = solve_shaped_normal(
+            ne.full_gram(), ne.rhs, self.constraints_, ridge=float(self.ridge), penalty=pen,
+            smoothness=float(self.smoothness))
 
     def _split(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         m = X.shape[1] - int(self.n_linear)
@@ -437,9 +496,10 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
             )
         basis = self._make_basis(Xb, names, jump, vs)
         self._set_shape(Xa, names, basis, L.shape[1])
+        self._shape_setup(basis, L.shape[1])
         if self.method == "lstsq":
             ne = self._normal_equations(basis, Xb, L, ya)
-            self.weights_, self.lstsq_info_ = ne.solve(self.ridge)
+            self._solve(ne)
             self._ne = ne
             if jump:
                 self.jump_effect_ = self._jump_effect(ne, basis, Xb, L, ya)
@@ -461,6 +521,7 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
             "_lr_bounds",
             "_lr_args",
             "feature_names_in_",
+            "_penalty",
         ):
             if hasattr(self, attr):
                 delattr(self, attr)
@@ -469,6 +530,9 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
         self.lstsq_info_ = None
         self.learning_rate_ = None
         self.jump_effect_ = None
+        self.shape_info_ = None
+        self.constraints_ = None
+        self._penalty = None
 
     def _set_shape(self, Xa: np.ndarray, names: list[str], basis: FourierBasis, n_lin: int) -> None:
         self.basis_ = basis
@@ -499,9 +563,21 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
             rng=rng,
             tol=float(self.tol),
             patience=int(self.patience),
+            project=self._projector(),
         )
         self.loss_history_.extend(res.loss_history)
         self.n_iter_ += res.n_epochs
+
+    def _projector(self) -> Any:
+        c = getattr(self, "constraints_", None)
+        if c is None:
+            return None
+        from .shape import project_weights
+
+        def project(w: np.ndarray) -> None:
+            w[:] = project_weights(w, c)
+
+        return project
 
     def _jump_effect(
         self, ne: NormalEquations, basis: FourierBasis, Xb: np.ndarray, L: np.ndarray, y: np.ndarray
@@ -566,6 +642,7 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
             )
             basis = self._make_basis(Xb, names, jump, vs)
             self._set_shape(Xa, names, basis, L.shape[1])
+            self._shape_setup(basis, L.shape[1])
             self.weights_ = np.zeros(basis.n_neurons + L.shape[1])
             if self.method == "lstsq":
                 self._ne = NormalEquations(basis.n_neurons + L.shape[1])
@@ -574,7 +651,7 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
             Xb, L = self._split(Xa)
         if self.method == "lstsq":
             self._ne.add_stream(lambda a, b, buf: self.basis_.features(Xb[a:b], L[a:b], buf), ya)
-            self.weights_, self.lstsq_info_ = self._ne.solve(self.ridge)
+            self._solve(self._ne)
         else:
             self._run_delta(Xb, L, ya, 1)
         self.lr_bounds_ = (

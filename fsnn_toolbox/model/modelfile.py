@@ -155,6 +155,10 @@ def model_to_dict(
     nb = basis.n_neurons
     names = model.input_names_
     params = {k: v for k, v in model.get_params().items()}
+    if params.get("shape") is not None:
+        from .shape import ShapeSpec
+
+        params["shape"] = ShapeSpec.coerce(params["shape"]).to_dict()  # type: ignore[union-attr]
     fit_info: dict[str, Any] = {
         "method": model.method,
         "n_samples": model.lr_bounds_.n_samples,
@@ -163,6 +167,7 @@ def model_to_dict(
         "n_epochs": model.n_iter_,
         "lstsq": model.lstsq_info_.to_dict() if model.lstsq_info_ is not None else None,
         "jump_effect": model.jump_effect_,
+        "shape": model.shape_info_.to_dict() if getattr(model, "shape_info_", None) is not None else None,
         "learning_rate_bounds": model.lr_bounds_.to_dict(float(model.learning_rate_fraction)),
     }
     doc: dict[str, Any] = {

@@ -98,6 +98,20 @@ class BasisDoc(_Strict):
         return self
 
 
+class ShapeDoc(_Strict):
+    """The ``estimator.shape`` block: a :class:`~fsnn_toolbox.model.shape.ShapeSpec`."""
+
+    dissipative: StrictBool = False
+    stick_band: NonNegative = 0.0
+    monotone_from: NonNegative | None = None
+    max_negative_slope: NonNegative | None = None
+    edge_slope: Finite | None = None
+    edge_fraction: Positive = 0.1
+    symmetry: Literal["none", "odd"] = "none"
+    bias: StrictBool = False
+    grid: Annotated[int, Field(strict=True, ge=11, le=100_000)] = 401
+
+
 class EstimatorDoc(_Strict):
     """The ``estimator`` block: the parameters of :class:`~fsnn_toolbox.model.FSNNRegressor`."""
 
@@ -121,6 +135,8 @@ class EstimatorDoc(_Strict):
     tol: NonNegative = 1e-6
     patience: Count = 3
     input_names: list[Name] | None = None
+    shape: ShapeDoc | None = None
+    smoothness: NonNegative = 0.0
 
 
 class FitDoc(_Open):
