@@ -1,29 +1,43 @@
-"""EMPS as the benchmark defines it, on the data in the repo (issue 13).
+"""EMPS as the benchmark defines it, on the estimation run in the repo (issues 13 and 23).
 
-Run:  python benchmarks/bench_emps.py            (about 5-10 minutes on 2 loaded cores)
-      python benchmarks/bench_emps.py --quick    (N = 5 only, fewer evaluations)
+Run:  python benchmarks/bench_emps.py               (about 10-20 minutes on 2 loaded cores)
+      python benchmarks/bench_emps.py --self-check  (also: fit on 0-60 %, check on 60-80 %)
+      python benchmarks/bench_emps.py --gradients   (also part 2: Jacobian cost, numba vs CasADi)
 
-Fit on the first 80 % of ``datasets/DATA_EMPS.csv`` (the authors' pre-processing: 100 Hz
-zero-phase low-pass, 49 edge samples, decimation by 10 for the one-step fit; the
-simulations run at the log's 1 kHz), by the equation error (least squares) and by the
-simulation error (output-error refinement over truncated windows), and report on the held-
-back last 20 %: the free-run simulated position's RMSE (mm) and FIT (%), for the FSNN and
-both parametric baselines fitted by the same criterion, and the time each fit takes.
+Protocol (stated once, the same for every row):
 
-The benchmark's separate test run is not in the repo and is not used here; the published
-figures on it (dynoNet 2.64 mm, IDIM simulated about 8.4 mm, a 5-parameter physical model
-refitted by simulation error about 5.5 mm) are on *that* run, not on this held-back part.
+* data: ``datasets/DATA_EMPS.csv``, the benchmark's *estimation* run only.  The authors'
+  pre-processing: 100 Hz zero-phase low-pass, 49 edge samples dropped, decimation by 10 for
+  the one-step (least-squares) fit; simulations run at the log's 1 kHz.
+* split: the first 80 % (time order) is the estimation part, the last 20 % is held back.
+  Nothing is chosen by looking at the held-back part: the ridge and the smoothness weight of
+  every FSNN are chosen by 5-fold *blocked* cross-validation on the estimation part
+  (:func:`fsnn_toolbox.ident.select_hyperparameters`: each contiguous block left out in turn,
+  the least-squares fit on the others simulated free-run over it, RMSE of the position),
+  and so is the share of the base period the velocity domain spans (0.5, 0.7 or the default
+  0.9: at 0.5 the first harmonic is monotone over the domain);
+  the harmonics are fixed by the issue (5 and 10), the shape is ``physical`` (dissipative,
+  non-decreasing beyond zero, no bias neuron).
+* criteria: ``equation`` (least squares, a QP under the shape) and ``simulation`` (that,
+  refined by the truncated simulation error, every step a QP under the same shape).
+* score on the held-back part, reported once: free-run simulation of the position driven by
+  the measured force from the part's first measured position and (derived) velocity; RMSE
+  and FIT of the position **from sample 20 on** (as the nonlinear-benchmark protocol does);
+  beside it the 5-parameter direction-dependent baseline fitted by the same criterion.
+* runaway check: the smallest slope of the fitted friction curve over the plateau speeds
+  (|v| from 50 % to 100 % of the largest estimation speed): negative means the curve feeds
+  energy in there (an open-loop simulation of another run can then run away).
 
-Gradients: the output-error fit uses forward-difference Jacobians of the numba kernel.
-Part 2 measures one Jacobian that way against CasADi's automatic differentiation of the
-same window simulation (RK4 of the slip dynamics, built with ``mapaccum``; CasADi cannot
-express the stop-and-stick event exactly, so it is given the easier, slip-only problem).
+The benchmark's separate test run is not in the repo and is not used here; published figures
+on it (dynoNet 2.64 mm, CT-SUBNET 4.61 mm, IDIM simulated about 8.4 mm) are on *that* run,
+not on this held-back part.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 import time
 
 import numpy as np
@@ -31,35 +45,95 @@ import numpy as np
 LOG = os.path.join(os.path.dirname(__file__), os.pardir, "datasets", "DATA_EMPS.csv")
 LOAD = dict(target="force_N", inputs=["velocity"], linear=["acceleration"], time="t_s", position="qm_m",
             cutoff=100, edge=49, decimate=10, jump=["velocity"], valid_fraction=0.2)
+SKIP = 20
+SHAPE = "physical"
+CANDIDATES = {"ridge": [0.0, 0.1, 1.0], "smoothness": [0.0, 1e-4, 1e-3], "period_fraction": [0.5, 0.7, 0.9]}
 
 
-def part1(harmonics, max_nfev):
-    from fsnn_toolbox.ident import identify_log
+def _plateau_min_slope(model, v_est):
+    from fsnn_toolbox.model.shape import curve_slopes
 
+    vmax = float(np.max(np.abs(v_est)))
+    out = []
+    for a, b in ((0.5 * vmax, vmax), (-vmax, -0.5 * vmax)):
+        out.append(float(curve_slopes(model.basis_, model.weights_, a, b)[1].min()))
+    return min(out)
+
+
+def part1(harmonics, max_nfev, log=LOG, valid_fraction=0.2, label="held-back last 20 %", free=True):
+    from fsnn_toolbox.ident import identify_log, select_hyperparameters
+    from fsnn_toolbox.ident.oe import simulation_error
+    from fsnn_toolbox.ident.structures import DirectionDependent, FSNNStructure
+    from fsnn_toolbox.model.shape import ShapeSpec
+    from fsnn_toolbox.sim.forward import forward_roles
+
+    load = {**LOAD, "valid_fraction": valid_fraction}
     rows = []
-    span = None
     for n in harmonics:
-        for crit in ("equation", "simulation"):
+        t0 = time.perf_counter()
+        sel = select_hyperparameters(log, CANDIDATES, criterion="simulation", n_folds=5, n_harmonics=n,
+                                     shape=ShapeSpec.parse(SHAPE), **load)
+        t_sel = time.perf_counter() - t0
+        print(f"  N={n}: {sel.summary()} ({t_sel:.1f} s)", flush=True)
+        variants = [("equation", SHAPE, sel.best), ("simulation", SHAPE, sel.best)]
+        if free:
+            variants.insert(0, ("equation", None, {"ridge": 0.0}))
+        for crit, shape, hp in variants:
             t0 = time.perf_counter()
-            r = identify_log(LOG, criterion=crit, n_harmonics=n, oe_max_nfev=max_nfev, **LOAD)
+            kw = dict(load, n_harmonics=n, **hp)
+            if shape:
+                kw["shape"] = ShapeSpec.parse(shape)
+            r = identify_log(log, criterion=crit, oe_max_nfev=max_nfev, **kw)
             dt = time.perf_counter() - t0
-            sim = r.fit.document["identification"]["simulation"]
-            nv = r.models[0].simulation["validation"].n
-            span = (sim["valid_start_time"], nv)
-            for m in r.models:
-                sv = m.simulation["validation"]
-                rows.append((n, crit, m.name, m.n_params, m.equation["validation"].relative_error_percent,
-                             sv.rmse * 1e3 if sv else float("nan"), sv.fit_percent if sv else float("nan"),
-                             m.static_band, m.oe.seconds if m.oe else None, dt))
-            print(f"  N={n} {crit}: {dt:.1f} s", flush=True)
-    print(f"\n1. held-back last 20 %: {span[1]} samples at 1 kHz from t = {span[0]:.3f} s, free-run from its "
-          "first sample")
-    print(f"  {'N':>2} {'criterion':<10} {'model':<24} {'params':>6} {'1-step rel.err %':>17} "
-          f"{'sim RMSE mm':>12} {'FIT %':>7} {'F(0-) N':>8} {'F(0+) N':>8} {'OE fit s':>9}")
-    for n, crit, name, p, eq, rmse, fit, band, oes, _ in rows:
-        print(f"  {n:>2} {crit:<10} {name:<24} {p:>6} {eq:>17.3f} {rmse:>12.3f} {fit:>7.2f} "
-              f"{band[0]:>8.2f} {band[1]:>8.2f} {('-' if oes is None else f'{oes:.1f}'):>9}")
+            ds = r.fit.dataset
+            est, _ = ds.split(valid_fraction)
+            from fsnn_toolbox.data import Dataset
+            from fsnn_toolbox.ident import load_series
+
+            series, _ = load_series(Dataset, ds.spec(), log, "force_N")
+            t_split = float(r.fit.document["identification"]["simulation"]["valid_start_time"])
+            k = int(np.searchsorted(series.time, t_split))
+            val = series.part(k, len(series))
+            roles = forward_roles(r.fit.columns, ds.units, position="qm_m")
+            st = FSNNStructure(r.fit.model, r.fit.columns, roles)
+            try:
+                m_f = simulation_error(st, val, skip=SKIP)[0]
+            except Exception:  # noqa: BLE001 - a run-away model scores nothing
+                m_f = None
+            dd = next(m for m in r.models if m.name == DirectionDependent().name)
+            b = DirectionDependent(np.array(dd.theta))
+            m_b = simulation_error(b, val, skip=SKIP)[0]
+            slope = _plateau_min_slope(r.fit.model, est.column("velocity"))
+            info = getattr(r.fit.model, "shape_info_", None)
+            rows.append(dict(n=n, crit=crit, shape=shape or "none", hp=hp, fsnn=m_f, dd=m_b, slope=slope,
+                             active=(info.active if info else {}), seconds=dt, n_val=len(val) - SKIP,
+                             t_val=t_split))
+            print(f"  N={n} {crit} shape={shape}: {dt:.1f} s", flush=True)
+    print(f"\n1. {label}: {rows[0]['n_val']} samples at 1 kHz from t = {rows[0]['t_val']:.3f} s, free run from "
+          f"its first sample, RMSE from sample {SKIP} on")
+    print(f"  {'N':>2} {'criterion':<10} {'shape':<8} {'ridge':>6} {'smooth':>7} {'FSNN mm':>8} {'FIT %':>6} "
+          f"{'DD mm':>6} {'FSNN/DD':>7} {'plateau min slope N s/m':>24} {'fit s':>6}  active (LS)")
+    for r in rows:
+        f = r["fsnn"]
+        fm = f"{1e3 * f.rmse:8.3f} {f.fit_percent:6.2f}" if f is not None else f"{'blew up':>8} {'-':>6}"
+        ratio = f"{f.rmse / r['dd'].rmse:7.2f}" if f is not None else f"{'-':>7}"
+        print(f"  {r['n']:>2} {r['crit']:<10} {r['shape']:<8} {r['hp'].get('ridge', 0):>6g} "
+              f"{r['hp'].get('smoothness', 0):>7g} {fm} {1e3 * r['dd'].rmse:6.3f} {ratio} "
+              f"{r['slope']:>24.1f} {r['seconds']:>6.1f}  {r['active']}")
     return rows
+
+
+def self_check(harmonics, max_nfev):
+    """Fit on the first 60 % of the run, check on 60-80 % (the last 20 % is not read)."""
+    import pandas as pd
+
+    df = pd.read_csv(LOG)
+    n = int(0.8 * len(df))
+    with tempfile.TemporaryDirectory() as tmp:
+        path = os.path.join(tmp, "emps_first80.csv")
+        df.iloc[:n].to_csv(path, index=False)
+        return part1(harmonics, max_nfev, log=path, valid_fraction=0.25,
+                     label="self-check: fitted on the first 60 %, scored on 60-80 % of the run", free=False)
 
 
 def part2():
@@ -169,13 +243,19 @@ def part2():
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="N = 5 only, fewer evaluations")
+    ap.add_argument("--self-check", action="store_true", help="also fit on 0-60 %%, check on 60-80 %%")
+    ap.add_argument("--gradients", action="store_true", help="also part 2 (Jacobian cost)")
     ap.add_argument("--gradients-only", action="store_true")
     a = ap.parse_args()
     print(f"EMPS benchmark; load average {os.getloadavg()[0]:.2f} at start")
+    harm, nfev = ((5,) if a.quick else (5, 10)), (20 if a.quick else 60)
     if not a.gradients_only:
-        part1((5,) if a.quick else (5, 10), 20 if a.quick else 60)
-    part2()
+        part1(harm, nfev)
+        if a.self_check:
+            self_check(harm, nfev)
+    if a.gradients or a.gradients_only:
+        part2()
 
 
 if __name__ == "__main__":

@@ -20,7 +20,8 @@ DESCRIPTION = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", type=input_path, metavar="MODEL.json", help="model file from fsnn fit")
-    p.add_argument("data", type=input_path, metavar="DATA.csv", help="the CSV log")
+    p.add_argument("data", type=input_path, nargs="+", metavar="DATA.csv",
+                   help="the CSV log (several: each scored, one JSON object with a 'logs' list)")
     p.add_argument("--mode", choices=["simulation", "prediction"], default="simulation",
                    help="free-run simulation of the position, or the one-step force (default simulation)")
     p.add_argument("--drive", metavar="COL", help="drive column (default the model's target)")
@@ -56,6 +57,11 @@ def _human(res, args) -> str:  # noqa: ANN001
                      f"F(0+) = {res.static_band[1]:.5g} {fu}")
     if res.resid is not None:
         lines.append("  " + res.resid.verdict())
+    od = res.outside_domain
+    if od:
+        lines.append(f"  outside the model's domain (edge value held): {100 * od.get('logged', 0.0):.3g} % of "
+                     "the logged samples" + (f", {100 * od['simulated']:.3g} % of the simulated ones"
+                                             if "simulated" in od else ""))
     if args.output:
         lines.append(f"  written to {args.output}")
     if args.plot:
@@ -74,7 +80,26 @@ def run(args: argparse.Namespace) -> int:
     from ._guard import guard_outputs
 
     outs = [(opt, path) for opt, path in (("-o", args.output), ("--plot", args.plot)) if path]
-    guard_outputs(outs, [("MODEL.json", args.model), ("DATA.csv", args.data)])
+    if len(args.data) > 1 and outs:
+        raise ParameterError("-o and --plot take one log; give one DATA.csv with them")
+    guard_outputs(outs, [("MODEL.json", args.model)] + [("DATA.csv", d) for d in args.data])
+    if len(args.data) > 1:
+        results = [compare_log(args.model, d, mode=args.mode, drive=args.drive, time=args.time,
+                               position=args.position, skip=args.skip, substeps=args.substeps)
+                   for d in args.data]
+        payload = {"model": str(args.model), "mode": args.mode,
+                   "logs": [{"data": str(d), **r.to_dict()} for d, r in zip(args.data, results)]}
+
+        def human() -> str:
+            parts = []
+            for d, r in zip(args.data, results):
+                args.output = args.plot = None
+                parts.append(f"{d}:\n" + _human(r, args))
+            return "\n".join(parts)
+
+        emit(args, payload, human)
+        return 0
+    args.data = args.data[0]
     res = compare_log(args.model, args.data, mode=args.mode, drive=args.drive, time=args.time,
                       position=args.position, skip=args.skip, substeps=args.substeps)
     if args.plot:

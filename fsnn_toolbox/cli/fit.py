@@ -144,11 +144,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="simulation criterion: most criterion evaluations per model (default 60)")
     p.add_argument("--no-baselines", action="store_true",
                    help="do not fit the parametric baselines (Coulomb+viscous+offset, direction-dependent)")
+    p.add_argument("--select", action="append", default=[], metavar="NAME=VALUES",
+                   help="choose harmonics, ridge, smoothness or period_fraction by blocked time-series cross-validation "
+                   "on the estimation part only (e.g. harmonics=3..12, ridge=0,1e-3,1e-1; repeatable: "
+                   "their product is searched); scored by the free-run simulation error of each left-out "
+                   "block when --time and --position are given, else by the one-step error")
+    p.add_argument("--select-folds", type=int, default=5, metavar="K",
+                   help="contiguous blocks of the estimation part for --select (default 5)")
+    p.add_argument("--validate", action="append", default=[], type=input_path, metavar="OTHER.csv",
+                   help="score the fitted model on another log it never saw (one-step and simulation "
+                   "error; repeatable)")
     p.add_argument("-o", "--output", required=True, metavar="MODEL.json", help="model file to write")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
 
 
-def _human(ident, out: str) -> str:  # noqa: ANN001
+def _human(ident, selected=None, validation=None, *, out: str) -> str:  # noqa: ANN001
     from ..data.units import show_unit
 
     res = ident.fit
@@ -224,10 +234,40 @@ def _human(ident, out: str) -> str:  # noqa: ANN001
             lines.append("  " + info.summary()
                          + (" (least-squares fit, before the simulation refinement)"
                             if ident.criterion == "simulation" else ""))
+    if selected is not None:
+        lines.append("  " + selected.summary())
+    for row in validation or []:
+        o, sm = row["one_step"], row.get("simulation")
+        qu2 = show_unit(row.get("simulation_units", ""))
+        out_share = row["outside_domain_fraction"]
+        lines.append(f"  on {row['path']} (not seen by the fit): one-step rel. error {o['relative_error_percent']:.4g} %"
+                     + (f", simulation RMSE {sm['rmse']:.4g} {qu2}, FIT {sm['fit_percent']:.2f} %" if sm
+                        else f"; not simulated: {row.get('note', '')}")
+                     + f"; outside the domain: {100 * out_share.get('logged', 0.0):.2g} % of samples"
+                     + (f" ({100 * out_share['simulated']:.2g} % simulated)" if "simulated" in out_share else ""))
     if d["lstsq"] and d["lstsq"]["solver"] != "cholesky":
         lines.append(f"  solved by {d['lstsq']['solver']}: minimum-norm weights in the "
                      f"{d['lstsq']['rank']} determined directions")
     return "\n".join(lines)
+
+
+def _select(args: argparse.Namespace, shape_kw: dict):  # noqa: ANN202
+    from ..errors import ParameterError
+    from ..ident import parse_select, select_hyperparameters
+
+    cand = parse_select(args.select)
+    if args.select_folds < 2:
+        raise ParameterError(f"--select-folds must be >= 2, got {args.select_folds}")
+    if "smoothness" in cand and len(args.inputs) != 1:
+        raise ParameterError("--select smoothness needs one --input (the velocity)")
+    crit = "simulation" if (args.time and args.position and "acceleration" in args.linear) else "equation"
+    return select_hyperparameters(
+        args.data, cand, criterion=crit, n_folds=args.select_folds, target=args.target, inputs=args.inputs,
+        linear=args.linear, time=args.time, position=args.position, cutoff=args.cutoff, edge=args.edge,
+        decimate=args.decimate, units=dict(args.unit) or None, valid_fraction=args.valid_fraction,
+        exclude_below=args.exclude_below, exclude_transitions=args.exclude_transitions,
+        n_harmonics=args.harmonics, form=args.form, jump=args.jump, jump_kind=args.jump_kind,
+        ridge=args.ridge, **shape_kw)
 
 
 def _shape_kwargs(args: argparse.Namespace) -> dict:
@@ -281,6 +321,16 @@ def run(args: argparse.Namespace) -> int:
 
     if args.oe_max_nfev < 1:
         raise ParameterError(f"--oe-max-nfev must be >= 1, got {args.oe_max_nfev}")
+    shape_kw = _shape_kwargs(args)
+    selected = None
+    if args.select:
+        selected = _select(args, shape_kw)
+        args.harmonics = selected.best.get("n_harmonics", args.harmonics)
+        args.ridge = selected.best.get("ridge", args.ridge)
+        if "period_fraction" in selected.best:
+            shape_kw["period_fraction"] = selected.best["period_fraction"]
+        if "smoothness" in selected.best:
+            shape_kw["smoothness"] = selected.best["smoothness"]
     res = identify_log(
         args.data,
         criterion=args.criterion,
@@ -311,7 +361,7 @@ def run(args: argparse.Namespace) -> int:
         learning_rate_fraction=args.learning_rate_fraction,
         epochs=args.epochs,
         random_state=args.seed,
-        **_shape_kwargs(args),
+        **shape_kw,
     )
     res.save(args.output)
     payload = {"model": str(args.output), **res.to_dict()}
@@ -319,5 +369,14 @@ def run(args: argparse.Namespace) -> int:
     payload["shape"] = {"spec": res.fit.document["estimator"].get("shape"),
                         "smoothness": float(args.smoothness),
                         "solve": info.to_dict() if info is not None else None}
-    emit(args, payload, lambda: _human(res, args.output))
+    payload["selection"] = selected.to_dict() if selected is not None else None
+    validation = None
+    if args.validate:
+        from ..ident import validate_on_logs
+        from ..model.modelfile import model_from_dict
+
+        validation = validate_on_logs(model_from_dict(res.fit.document, source=str(args.output)), args.validate)
+    payload["validation_logs"] = validation
+    ident_info = (res, selected, validation)
+    emit(args, payload, lambda: _human(*ident_info, out=args.output))
     return 0

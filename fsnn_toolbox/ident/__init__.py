@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from .compare import MODES, CompareResult, compare_log
 from .identify import CRITERIA, IdentResult, ModelScore, identify_log, load_series
+from .select import SelectResult, parse_select, select_hyperparameters, validate_on_logs
 from .oe import OEInfo, SimSeries, refine_simulation, simulation_error, windows
 from .structures import BASELINES, CoulombViscousOffset, DirectionDependent, FSNNStructure, Structure
 
@@ -20,5 +21,5 @@ __all__ = [
     "compare_log", "CompareResult", "MODES", "identify_log", "IdentResult", "ModelScore",
     "CRITERIA", "load_series", "SimSeries", "refine_simulation", "simulation_error", "windows",
     "OEInfo", "Structure", "FSNNStructure", "CoulombViscousOffset", "DirectionDependent",
-    "BASELINES",
+    "BASELINES", "SelectResult", "select_hyperparameters", "parse_select", "validate_on_logs",
 ]

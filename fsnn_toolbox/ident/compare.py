@@ -25,7 +25,7 @@ from ..errors import DatasetError, ModelFileError, ParameterError, SimulationErr
 from ..model.metrics import FitMetrics, fit_metrics
 from ..model.resid import ResidAnalysis, resid
 
-__all__ = ["MODES", "CompareResult", "compare_log", "baselines_from_file"]
+__all__ = ["MODES", "CompareResult", "compare_log", "baselines_from_file", "outside_share"]
 
 #: compare modes
 MODES = ("simulation", "prediction")
@@ -63,6 +63,10 @@ class CompareResult:
         ``(F(0-), F(0+))`` of the model at the initial position (simulation).
     axis : str or None
         The model's axis kind.
+    outside_domain : dict
+        Share of samples whose basis input lay outside the model's domain (where the model
+        holds its edge value, see :func:`outside_share`): ``logged`` (the log's own inputs) and,
+        in simulation, ``simulated`` (the simulated velocity).
     """
 
     mode: str
@@ -77,6 +81,7 @@ class CompareResult:
     resid: ResidAnalysis | None = None
     static_band: tuple[float, float] | None = None
     axis: str | None = None
+    outside_domain: dict[str, float] = field(default_factory=dict)
 
     @property
     def time(self) -> np.ndarray:
@@ -96,7 +101,34 @@ class CompareResult:
                                                       "max_abs_error": v.max_abs_error})
                           for k, v in self.baselines.items()},
             "resid": self.resid.to_dict() if self.resid else None,
+            "outside_domain_fraction": dict(self.outside_domain),
         }
+
+
+def outside_share(basis: Any, X: np.ndarray) -> float:
+    """Share of rows of ``X`` (basis inputs first) outside the basis domain.
+
+    Outside its domain an FSNN holds its edge value (its inputs are clipped there, in
+    ``predict``, the model plant, the closed-loop kernels and the exported C alike).
+
+    Parameters
+    ----------
+    basis : FourierBasis
+    X : ndarray, shape (n, >= n_inputs)
+
+    Returns
+    -------
+    float
+    """
+    X = np.asarray(X, dtype=float)
+    if X.ndim == 1:
+        X = X[:, None]
+    if X.shape[0] == 0:
+        return 0.0
+    Xb = X[:, : basis.n_inputs]
+    lo = np.array([d[0] for d in basis.domain])
+    hi = np.array([d[1] for d in basis.domain])
+    return float(np.mean(np.any((Xb < lo) | (Xb > hi), axis=1)))
 
 
 def baselines_from_file(identification: dict[str, Any]) -> list[Any]:
@@ -203,7 +235,7 @@ def compare_log(model: Any, path: str | os.PathLike[str], *, mode: str = "simula
                   np.asarray(pr.frame[inp])[sk:], input_name=inp) if len(y) - sk > 3 else None
         return CompareResult(mode=mode, metrics=m, skip=sk, n_rows=len(y), output=tgt, drive=None,
                              units={"output": saved.units.get(tgt, "")}, frame=pr.frame, resid=r,
-                             axis=saved.axis)
+                             axis=saved.axis, outside_domain={"logged": pr.outside_domain_fraction})
 
     spec = dict(saved.data.get("spec") or {})
     time = time or spec.get("time")
@@ -259,6 +291,11 @@ def compare_log(model: Any, path: str | os.PathLike[str], *, mode: str = "simula
     units = {"output": pu, "drive": ds.units.get(drive, ""), "time": ds.units.get(time, "s"),
              "velocity": ds.units.get("velocity", "")}
     axis = saved.axis or axis_kind(ds.units, position, drive)
+    basis = saved.estimator.basis_
+    vin = [c for c in saved.inputs if roles.get(c) == "velocity"]
+    outside = {}
+    if basis.n_inputs == 1 and vin:
+        outside = {"logged": outside_share(basis, v), "simulated": outside_share(basis, sim.velocity)}
     return CompareResult(mode=mode, metrics=m, skip=sk, n_rows=n, output=position, drive=drive,
                          units=units, frame=frame, baselines=base, resid=r,
-                         static_band=fm.static_band(float(q[0])), axis=axis)
+                         static_band=fm.static_band(float(q[0])), axis=axis, outside_domain=outside)

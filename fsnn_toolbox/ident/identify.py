@@ -294,9 +294,10 @@ def identify_log(path: str | os.PathLike[str], *, criterion: str = "equation",
             win = oe_window
             if win is None and oe_windows is None and len(series_val) > 1:
                 win = float(series_val.time[-1] - series_val.time[0])
+            cons = getattr(st.estimator, "constraints_", None) if isinstance(st, FSNNStructure) else None
             theta, oe = refine_simulation(st, series_est, scales=_scales(R, ye), window=win,
                                           n_windows=oe_windows or 4, ridge=oe_ridge, substeps=substeps,
-                                          max_nfev=oe_max_nfev)
+                                          max_nfev=oe_max_nfev, constraints=cons)
             st.theta = theta
         def one_step(part: Any, st: Structure = st) -> FitMetrics:
             if isinstance(st, FSNNStructure):

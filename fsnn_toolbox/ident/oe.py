@@ -20,6 +20,12 @@ penalty is unit-free and the same for 2 or 10 harmonics.  The minimiser is SciPy
 trust-region reflective least squares with a forward-difference Jacobian; each column costs
 one parallel run of all windows in the numba kernel (see ``benchmarks/bench_emps.py`` for
 the measured cost against CasADi).
+
+Under shape constraints (``G theta >= h``, ``E theta = e`` of a shaped FSNN, see
+:mod:`fsnn_toolbox.model.shape`) the minimiser is a Levenberg-Marquardt method whose every
+step is the constrained linear least-squares problem of the linearised criterion, solved as
+a QP (:func:`~fsnn_toolbox.model.shape.solve_shaped_lstsq`), so every iterate keeps the
+shape: the refinement cannot buy a smaller simulation error with a curve that feeds energy in.
 """
 
 from __future__ import annotations
@@ -162,9 +168,60 @@ class OEInfo:
         return asdict(self)
 
 
+def _constrained_lm(fun: Any, theta0: np.ndarray, s: np.ndarray, constraints: Any, max_nfev: int,
+                    diff_step: float = 1e-5) -> tuple[np.ndarray, str]:
+    """Levenberg-Marquardt on ``||fun(theta)||^2`` with every step a QP under the constraints,
+    in the scaled variables ``z = theta / s``; ``max_nfev`` counts every evaluation (Jacobian
+    columns included)."""
+    from ..model.shape import solve_shaped_lstsq
+
+    th = theta0.copy()
+    r = fun(th)
+    cost = float(r @ r)
+    nfev = 1
+    mu = 1e-3
+    Gs = constraints.G * s[None, :]
+    Es = constraints.E * s[None, :]
+    p = th.shape[0]
+    status = "evaluation budget used"
+    while nfev + p + 1 <= max_nfev:
+        J = np.empty((r.shape[0], p))
+        for i in range(p):
+            step = diff_step * max(1.0, abs(th[i] / s[i]))
+            t2 = th.copy()
+            t2[i] += step * s[i]
+            J[:, i] = (fun(t2) - r) / step
+        nfev += p
+        accepted = False
+        while nfev < max_nfev:
+            # min ||r + J dz||^2 + mu ||J||^2 ||dz||^2  s.t.  G(theta + s dz) >= h, E(...) = e
+            lam = mu * float(np.mean(np.sum(J * J, axis=0)))
+            dz, _ = solve_shaped_lstsq(J, -r, Gs, constraints.h - constraints.G @ th, E=Es,
+                                       e=constraints.e - constraints.E @ th, ridge=lam)
+            t_new = th + s * dz
+            r_new = fun(t_new)
+            nfev += 1
+            c_new = float(r_new @ r_new)
+            if c_new < cost:
+                rel = (cost - c_new) / max(cost, 1e-300)
+                th, r, cost = t_new, r_new, c_new
+                mu = max(mu / 3, 1e-9)
+                accepted = True
+                if rel < 1e-8:
+                    return th, "converged (relative cost change below 1e-8)"
+                break
+            mu *= 10
+            if mu > 1e8:
+                return th, "no descent step under the constraints (converged)"
+        if not accepted:
+            break
+    return th, status
+
+
 def refine_simulation(structure: Structure, series: SimSeries, *, scales: np.ndarray,
                       window: float | None = None, n_windows: int = 4, ridge: float = 1e-2,
-                      substeps: int = 1, max_nfev: int = 60) -> tuple[np.ndarray, OEInfo]:
+                      substeps: int = 1, max_nfev: int = 60,
+                      constraints: Any = None) -> tuple[np.ndarray, OEInfo]:
     """Output-error refinement of ``structure.theta`` over truncated windows of ``series``.
 
     Parameters
@@ -184,7 +241,11 @@ def refine_simulation(structure: Structure, series: SimSeries, *, scales: np.nda
     substeps : int
         RK4 sub-steps per interval.
     max_nfev : int
-        Most criterion evaluations of the minimiser (its Jacobians not counted).
+        Most criterion evaluations of the minimiser (its Jacobians not counted; with
+        ``constraints`` they are, and the budget is ``max_nfev * (p + 1) / 4`` evaluations).
+    constraints : ShapeConstraints, optional
+        ``G theta >= h``, ``E theta = e`` on the parameters (a shaped FSNN's
+        ``constraints_``): every iterate keeps them.
 
     Returns
     -------
@@ -242,12 +303,16 @@ def refine_simulation(structure: Structure, series: SimSeries, *, scales: np.nda
 
     t0 = _time.perf_counter()
     c_start = float(np.sum(data_res(theta0) ** 2))
-    sol = least_squares(fun, theta0, x_scale=s, diff_step=1e-5, method="trf", max_nfev=max_nfev)
-    theta = sol.x
+    if constraints is not None:
+        budget = max(theta0.shape[0] + 2, int(max_nfev * (theta0.shape[0] + 1) / 4))
+        theta, message = _constrained_lm(fun, theta0, s, constraints, budget)
+    else:
+        sol = least_squares(fun, theta0, x_scale=s, diff_step=1e-5, method="trf", max_nfev=max_nfev)
+        theta, message = sol.x, str(sol.message)
     c_end = float(np.sum(data_res(theta) ** 2))
     if not c_end <= c_start:  # never hand back something worse than the start
         theta, c_end = theta0, c_start
     info = OEInfo(n_windows=int(starts.shape[0]), window_samples=int(length), ridge=float(ridge),
                   cost_start=c_start, cost_end=c_end, n_evaluations=counter[0],
-                  seconds=_time.perf_counter() - t0, status=str(sol.message))
+                  seconds=_time.perf_counter() - t0, status=message)
     return theta, info

@@ -109,7 +109,7 @@ class ShapeDoc(_Strict):
     edge_fraction: Positive = 0.1
     symmetry: Literal["none", "odd"] = "none"
     bias: StrictBool = False
-    grid: Annotated[int, Field(strict=True, ge=11, le=100_000)] = 401
+    grid: Annotated[int, Field(strict=True, ge=11, le=100_000)] = 1001
 
 
 class EstimatorDoc(_Strict):

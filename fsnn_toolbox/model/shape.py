@@ -114,7 +114,7 @@ class ShapeSpec:
     edge_fraction: float = 0.1
     symmetry: str = "none"
     bias: bool = False
-    grid: int = 401
+    grid: int = 1001
 
     def __post_init__(self) -> None:
         own = "ShapeSpec"
@@ -193,7 +193,7 @@ class ShapeSpec:
         --------
         >>> ShapeSpec.parse("dissipative,monotone-from=0.02,odd")
         ShapeSpec(dissipative=True, stick_band=0.0, monotone_from=0.02, max_negative_slope=None, \
-edge_slope=None, edge_fraction=0.1, symmetry='odd', bias=False, grid=401)
+edge_slope=None, edge_fraction=0.1, symmetry='odd', bias=False, grid=1001)
         """
         kw: dict[str, Any] = {}
         ints = {"grid"}
@@ -642,24 +642,28 @@ class ShapedInfo:
 
 @contextlib.contextmanager
 def _quiet_stdout() -> Iterator[None]:
-    """Silence the C solvers' own printing (qpOASES prints a banner on its first use) at the
-    file-descriptor level: stdout carries the CLI's one JSON object and nothing else."""
+    """Silence the solvers' own printing (qpOASES prints a banner on its first use): CasADi
+    routes it through Python's ``sys.stdout``, a plain C solver writes to file descriptor 1,
+    and stdout carries the CLI's one JSON object and nothing else."""
+    import io
     import sys
 
-    try:
-        fd = sys.stdout.fileno()
-    except (AttributeError, OSError, ValueError):  # pragma: no cover - a captured stdout
-        yield
-        return
-    sys.stdout.flush()
-    saved = os.dup(fd)
-    try:
-        with open(os.devnull, "w") as null:
-            os.dup2(null.fileno(), fd)
+    with contextlib.redirect_stdout(io.StringIO()):
+        try:
+            fd = sys.__stdout__.fileno() if sys.__stdout__ is not None else -1
+        except (AttributeError, OSError, ValueError):  # pragma: no cover - no real stdout
+            fd = -1
+        if fd < 0:
             yield
-    finally:
-        os.dup2(saved, fd)
-        os.close(saved)
+            return
+        saved = os.dup(fd)
+        try:
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), fd)
+                yield
+        finally:
+            os.dup2(saved, fd)
+            os.close(saved)
 
 
 def _conic(H: np.ndarray, g: np.ndarray, A: np.ndarray, lba: np.ndarray, uba: np.ndarray,
