@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from .compare import MODES, CompareResult, compare_log
 from .identify import CRITERIA, IdentResult, ModelScore, identify_log, load_series
-from .select import SelectResult, parse_select, select_hyperparameters, validate_on_logs
 from .oe import OEInfo, SimSeries, refine_simulation, simulation_error, windows
+from .select import SelectResult, parse_select, select_hyperparameters, validate_on_logs
 from .structures import BASELINES, CoulombViscousOffset, DirectionDependent, FSNNStructure, Structure
 
 __all__ = [
