@@ -16,7 +16,9 @@ Cleaned automatically (silently)
 - CRLF (Windows) line endings;
 - spaces and tabs around header names (``" t_s "`` is ``t_s``) and before values;
 - blank or whitespace-only lines at the end of the file;
-- integer columns (converted to float64).
+- integer columns (converted to float64);
+- a time column in another time unit than s (``t_ms``, or ``units={"t": "ms"}``): converted
+  to seconds (its unit is then ``s``), so steps, cut-offs and derivatives are per second.
 
 Refused with :class:`~fsnn_toolbox.errors.DatasetError` (one line naming the file, and the
 column and line where it helps; nothing is returned)
@@ -68,6 +70,7 @@ from .dataset import Dataset
 from .derive import _check_order, check_cutoff, default_cutoff, default_edge, derive_signals
 from .formats import open_table
 from .rows import complete_rows, field_counts
+from .units import time_scale, unit_from_name
 
 __all__ = ["load_log", "read_header", "NonUniformSamplingWarning", "DERIVED_NAMES", "UNIFORM_TOLERANCE"]
 
@@ -606,6 +609,11 @@ def load_log(
             data[name] = _numeric_column(frame, name, names.index(name), lines, label)
         del frame
 
+    if time is not None:
+        scale = time_scale(unit_map.get(time, unit_from_name(time)))
+        if scale != 1.0:  # a time column in ms (by its name or its given unit): in s from here
+            data[time] = data[time] * scale
+            unit_map[time] = "s"
     t = data[time] if time is not None else None
     step: float | None = None
     if t is not None and time is not None:
@@ -644,8 +652,7 @@ def load_log(
                            f"decimate={decimate}, expected at least {min_rows}")
     sample_time = None if step is None else step * int(decimate)
 
-    from .units import unit_from_name  # explicit units win over the name's suffix
-
+    # explicit units win over the name's suffix
     units_out = {c: unit_map.get(c, unit_from_name(c)) for c in out.columns}
     if time is not None:
         units_out[time] = unit_map.get(time, unit_from_name(time) or "s")

@@ -28,6 +28,8 @@ __all__ = [
     "ratio_unit",
     "show_unit",
     "translate_units",
+    "TIME_UNITS",
+    "time_scale",
 ]
 
 #: what is printed when a unit is not known
@@ -55,6 +57,32 @@ _RATIOS: dict[tuple[str, str], str] = {
     ("N", "m/s"): "N s/m", ("N m", "rad/s"): "N m s/rad",
     ("N", "m"): "N/m", ("N m", "rad"): "N m/rad",
 }
+
+
+#: seconds per unit of a time column
+TIME_UNITS: dict[str, float] = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "µs": 1e-6, "ns": 1e-9,
+                                "min": 60.0, "h": 3600.0}
+
+
+def time_scale(unit: str) -> float:
+    """Seconds per unit of a time column: ``'ms'`` gives 1e-3; ``''`` or a unit that is not
+    a time unit gives 1 (the column is taken as seconds).
+
+    Parameters
+    ----------
+    unit : str
+        The column's unit (from its name's suffix or given explicitly).
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> time_scale("ms"), time_scale("s"), time_scale("")
+    (0.001, 1.0, 1.0)
+    """
+    return TIME_UNITS.get(unit, 1.0)
 
 
 def unit_from_name(name: str) -> str:

@@ -571,9 +571,9 @@ def hunting_check(scenario: Any, *, model_file: str | Path | None = None, veloci
                 notes.append(f"switch model: {exc}")
     target: float | None = None
     if ref.kind == "step":
-        target = float(ref.params.get("offset", 0.0) + ref.params["value"])
+        target = float(ref.params.get("offset", 0.0) + ref.params.get("gain", 1.0) * ref.params["value"])
     elif ref.kind == "none":
-        target = 0.0
+        target = float(ref.params.get("offset", 0.0))
     else:
         notes.append(f"predictions need a constant target (reference kind step or none), not {ref.kind!r}")
     df: list[dict[str, float]] | None = None

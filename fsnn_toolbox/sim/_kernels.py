@@ -117,8 +117,10 @@ def signal_eval(kind, p, t, out):  # pragma: no cover
             out[j] = a + f * (p[3 + j * n + i] - a)
     elif kind == 5:
         n = int(p[1])
-        # the sample at or before t (a hair of tolerance so t = k dt lands on sample k)
-        x = t / p[0] + 1e-9
+        # the sample at or before t; a time within 1 % of the step before grid point k
+        # reads sample k (logsignal.GRID_TOLERANCE: the run's step and the log's fitted
+        # one differ in the last digits, which must not shift a sample)
+        x = t / p[0] + 0.01
         i = int(math.floor(x)) if x > 0.0 else 0
         if i > n - 1:
             i = n - 1

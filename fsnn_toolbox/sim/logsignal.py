@@ -2,8 +2,9 @@
 
 A scenario table ``[reference] kind = "log"`` (or ``[disturbance]``) names a ``file``
 (relative to the scenario file), its ``time`` column and the ``column`` to play back, and
-optionally a ``gain`` (the signal is ``gain`` times the column, e.g. a unit conversion or
-the EMPS drive's ``gtau`` that turns a logged voltage into a force).  Run time 0 is the
+optionally a ``gain`` and an ``offset`` (the signal is ``gain`` times the column plus
+``offset``: a unit conversion, the EMPS drive's ``gtau`` that turns a logged voltage into a
+force, or a model's constant force offset beside a logged disturbance).  Run time 0 is the
 log's first time stamp; a run longer than the log is an error naming both spans.
 
 * The **reference** is interpolated linearly between samples; its velocity and
@@ -14,10 +15,20 @@ log's first time stamp; a run longer than the log is an error naming both spans.
 * The **disturbance** is held between samples (zero-order hold, as a drive's sampled
   output is), with zero derivatives.
 
-The kernel plays the samples back on the uniform grid ``k dt`` of the log's median step
-``dt``: a log whose steps all lie within 1 % of it (the loader's own tolerance; logger
-time-stamp jitter) is used sample for sample; one with larger gaps is first resampled onto
-that grid (linear interpolation; the sample at or before each grid time for a held signal).
+The kernel plays the samples back on a uniform grid ``k dt`` from run time 0.  Sample
+``k``'s value holds (or is interpolated) **from its own stamp on**, whatever the stamps'
+jitter: a stamp within :data:`GRID_TOLERANCE` (1 %) of the step of a grid point belongs to
+that grid point (the grid's step is fitted to all the stamps, so a logger's jitter, or time
+stamps rounded to float32, do not accumulate into a one-sample shift), and a run time
+within 1 % of the step before a grid point reads that point's sample.  A log whose stamps
+all sit on the grid is used sample for sample; one with missing samples is filled on the
+grid (held, or interpolated); one whose stamps are off any grid is resampled onto the grid
+of its median step (linear interpolation; for a held signal, the last sample whose stamp
+is at or before the grid time, within the tolerance).  A grid that would be more than
+:data:`MAX_GRID_FACTOR` times the log's rows (a log with one huge gap in its time stamps)
+is refused before anything is allocated.
+
+A time column in milliseconds (``t_ms``) is read as such (the loader converts it to s).
 """
 
 from __future__ import annotations
@@ -32,11 +43,111 @@ import numpy as np
 
 from ..errors import ConfigError, DatasetError, ParameterError
 
-__all__ = ["LogSignalData", "LOG_KEYS", "load_log_signal"]
+__all__ = ["LogSignalData", "LOG_KEYS", "load_log_signal", "log_grid", "GRID_TOLERANCE",
+           "MAX_GRID_FACTOR"]
 
 #: keys of a ``kind = "log"`` signal table
-LOG_KEYS = ("file", "time", "column", "gain", "velocity", "acceleration", "cutoff", "interpolation")
+LOG_KEYS = ("file", "time", "column", "gain", "offset", "velocity", "acceleration", "cutoff",
+            "interpolation")
 INTERPOLATIONS = ("linear", "zoh")
+#: share of the step within which a time stamp (or a run time) belongs to a grid point
+GRID_TOLERANCE = 0.01
+#: largest grid, in rows of the log (plus :data:`MIN_GRID`), a log signal is resampled onto
+MAX_GRID_FACTOR = 16
+MIN_GRID = 1 << 20
+@dataclass(frozen=True)
+class LogGrid:
+    """Where a log's samples sit on the uniform grid ``k dt`` from its first stamp.
+
+    Attributes
+    ----------
+    dt : float
+        The grid's step, s.
+    n : int
+        Grid points (the last at or after the last stamp, within the tolerance).
+    index : ndarray of int or None
+        Grid point of each sample when every stamp lies within :data:`GRID_TOLERANCE` of
+        one (strictly increasing); None when the stamps are off any grid.
+    """
+
+    dt: float
+    n: int
+    index: np.ndarray | None
+
+    @property
+    def exact(self) -> bool:
+        """Every sample on its own consecutive grid point (used sample for sample)."""
+        return self.index is not None and self.index.size == self.n
+
+    def resample(self, s: np.ndarray, x: np.ndarray, hold: bool) -> np.ndarray:
+        """``x`` (at stamps ``s`` from the first, s) on the grid, held or interpolated."""
+        if self.exact:
+            return x
+        k = np.arange(self.n)
+        if self.index is not None:  # on the grid with missing points: fill them
+            if hold:
+                return x[np.searchsorted(self.index, k, side="right") - 1]
+            return np.interp(k.astype(float), self.index.astype(float), x)
+        tu = self.dt * k
+        if hold:
+            j = np.searchsorted(s, tu + GRID_TOLERANCE * self.dt, side="right") - 1
+            return x[np.maximum(j, 0)]
+        return np.interp(tu, s, x)
+
+
+def log_grid(t: np.ndarray, label: str) -> LogGrid:
+    """The uniform grid of a log's time stamps (run time 0 = the first stamp).
+
+    Each step is counted in median steps (rounded), and the grid's step is then fitted to
+    all the stamps (least squares, with an intercept), so jitter averages out and a
+    median biased by rounded stamps does not accumulate.
+
+    Parameters
+    ----------
+    t : ndarray
+        Strictly increasing time stamps, s (at least two).
+    label : str
+        The file and column, for messages.
+
+    Returns
+    -------
+    LogGrid
+
+    Raises
+    ------
+    ResourceLimitError
+        The grid would hold more than ``MAX_GRID_FACTOR`` times the log's rows (plus
+        ``MIN_GRID``): one gap in the stamps is out of proportion to the step.
+    """
+    from ..errors import ResourceLimitError
+
+    s = np.asarray(t, dtype=float) - float(t[0])
+    dt0 = float(np.median(np.diff(s)))
+    span = float(s[-1])
+    limit = MAX_GRID_FACTOR * s.size + MIN_GRID
+    n_est = span / dt0 + 1.0
+    if not n_est <= limit:
+        steps = np.diff(s)
+        i = int(np.argmax(steps))
+        raise ResourceLimitError(
+            f"{label}: the time stamps span {span:.6g} s at a median step of {dt0:.6g} s, a grid "
+            f"of {n_est:.3g} points for {s.size} rows (over the limit of {limit}); the largest "
+            f"gap is {steps[i]:.6g} s after row {i + 1}: cut the log at the gap or resample it")
+    # grid points step by step (a median biased by rounded stamps must not accumulate),
+    # then the step fitted to all the stamps through the first one
+    k = np.r_[0.0, np.cumsum(np.rint(np.diff(s) / dt0))]
+    kc = k - k.mean()
+    kk = float(np.dot(kc, kc))
+    # slope of a line with an intercept: the first stamp's own jitter does not bias it
+    dt = float(np.dot(kc, s - s.mean())) / kk if kk > 0 else dt0
+    if not dt > 0:
+        dt = dt0
+    on_grid = bool(np.all(np.abs(s - k * dt) <= GRID_TOLERANCE * dt)) and bool(np.all(np.diff(k) >= 1))
+    if on_grid:
+        idx = k.astype(np.int64)
+        return LogGrid(dt, int(idx[-1]) + 1, idx)
+    n = int(math.floor(span / dt0 + GRID_TOLERANCE)) + 1
+    return LogGrid(dt0, n, None)
 
 
 @dataclass(frozen=True)
@@ -98,7 +209,7 @@ def load_log_signal(params: dict[str, Any], where: str) -> LogSignalData:
         A missing file or column, a non-numeric cell, too few rows (names the file, the
         column and the row, as the CSV loader does).
     """
-    from ..data import default_cutoff, derive_signals, load_log, sampling_frequency
+    from ..data import default_cutoff, derive_signals, load_log
 
     path = Path(params["file"])
     try:
@@ -114,34 +225,31 @@ def load_log_signal(params: dict[str, Any], where: str) -> LogSignalData:
         ds = load_log(path, columns=cols, time=params["time"], must_vary=(), min_rows=3)
     except DatasetError as exc:
         raise ConfigError(f"{where}: {exc}") from None
-    t = ds.column(params["time"])
+    tname = params["time"]
+    t = ds.column(tname)  # in s: the loader converts a time column in ms
     gain = float(params.get("gain", 1.0))
-    x = gain * ds.column(params["column"])
-    steps = np.diff(t)
-    dt = float(np.median(steps))
-    # within the loader's 1 % tolerance the samples are taken as they are, on the nominal
-    # grid of the median step (time-stamp jitter of a logger); beyond it, resampled
-    resampled = bool(np.max(np.abs(steps - dt)) > 0.01 * dt)
-    n = int(math.floor((t[-1] - t[0]) / dt + 1e-9)) + 1 if resampled else t.size
-    tu = t[0] + dt * np.arange(n)
-    xu = np.interp(tu, t, x) if resampled else x
-    if params.get("interpolation", "linear") == "zoh":
-        if resampled:  # hold: the sample at or before each grid time
-            xu = x[np.searchsorted(t, tu + 1e-9 * dt, side="right") - 1]
+    offset = float(params.get("offset", 0.0))
+    x = gain * ds.column(params["column"]) + offset
+    grid = log_grid(t, f"{where}.file {path}: column {tname!r}")
+    dt = grid.dt
+    resampled = not grid.exact
+    s0 = t - t[0]
+    hold = params.get("interpolation", "linear") == "zoh"
+    xu = grid.resample(s0, x, hold)
+    if hold:
         d1 = d2 = np.zeros_like(xu)
     elif params.get("velocity"):
-        d1 = gain * ds.column(params["velocity"])
-        d1 = np.interp(tu, t, d1) if resampled else d1
+        d1 = grid.resample(s0, gain * ds.column(params["velocity"]), False)
         if params.get("acceleration"):
-            d2 = gain * ds.column(params["acceleration"])
-            d2 = np.interp(tu, t, d2) if resampled else d2
+            d2 = grid.resample(s0, gain * ds.column(params["acceleration"]), False)
         else:
             d2 = np.gradient(d1, dt)
     else:
-        fs = sampling_frequency(tu)
+        fs = 1.0 / dt
         cutoff = float(params["cutoff"]) if params.get("cutoff") is not None else default_cutoff(fs)
+        tu = dt * np.arange(xu.size)
         try:
-            d1, d2 = derive_signals(tu - tu[0], xu, cutoff=cutoff)
+            d1, d2 = derive_signals(tu, xu, cutoff=cutoff)
         except ParameterError as exc:
             raise ConfigError(f"{where}.cutoff: {exc}") from None
     data = LogSignalData(dt, np.ascontiguousarray(xu, dtype=float), np.ascontiguousarray(d1, dtype=float),

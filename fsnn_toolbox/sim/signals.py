@@ -18,12 +18,12 @@ __all__ = ["Signal", "SIGNAL_KINDS"]
 #: signal kinds accepted in scenario files
 SIGNAL_KINDS = ("none", "sine", "multisine", "ramp", "chirp", "step", "log")
 _KEYS = {
-    "none": (),
-    "sine": ("amplitude", "frequency", "phase", "offset"),
-    "multisine": ("amplitudes", "frequencies", "phases", "offset"),
-    "ramp": ("rate", "offset"),
-    "chirp": ("amplitude", "frequency_start", "frequency_end", "duration", "offset"),
-    "step": ("value", "time", "offset"),
+    "none": ("offset", "gain"),
+    "sine": ("amplitude", "frequency", "phase", "offset", "gain"),
+    "multisine": ("amplitudes", "frequencies", "phases", "offset", "gain"),
+    "ramp": ("rate", "offset", "gain"),
+    "chirp": ("amplitude", "frequency_start", "frequency_end", "duration", "offset", "gain"),
+    "step": ("value", "time", "offset", "gain"),
     "log": LOG_KEYS,
 }
 _REQUIRED = {
@@ -45,7 +45,10 @@ class Signal:
         ``offset + amplitude sin(w0 t + (w1 - w0) t^2 / (2 duration))``; ``step``:
         ``offset`` before ``time`` (default 0 s), ``offset + value`` from then on (its
         derivatives are zero: no impulse is fed forward); ``log``: a
-        column of a CSV log (:mod:`fsnn_toolbox.sim.logsignal`).
+        column of a CSV log (:mod:`fsnn_toolbox.sim.logsignal`).  Every kind takes a
+        ``gain`` (default 1) and an ``offset`` (default 0): the signal is ``gain`` times
+        the kind's shape plus ``offset`` (the offset is not scaled by the gain; ``none``
+        with an offset is a constant).
     params : dict
         The kind's keys (see :data:`SIGNAL_KINDS` and the scenario docs), SI units.
     data : LogSignalData, optional
@@ -169,7 +172,7 @@ class Signal:
     def _from_log_table(cls, d: dict[str, Any], where: str, base: str | Path | None) -> Signal:
         out: dict[str, Any] = {}
         for k, val in d.items():
-            if k in ("gain", "cutoff"):
+            if k in ("gain", "cutoff", "offset"):
                 if not _isnum(val) or (k == "cutoff" and not val > 0):
                     raise ConfigError(f"{where}.{k} must be a finite number{' > 0 (Hz)' if k == 'cutoff' else ''}, "
                                       f"got {val!r}")
@@ -203,24 +206,25 @@ class Signal:
         """``(kind code, parameter vector)`` for :func:`fsnn_toolbox.sim._kernels.signal_eval`."""
         p = self.params
         off = p.get("offset", 0.0)
-        if self.data is not None:
+        g = p.get("gain", 1.0)
+        if self.data is not None:  # gain and offset applied when the log was read
             return self.data.kernel_params(p["interpolation"])
         if self.kind == "none":
-            return 0, np.zeros(2)
+            return (0, np.zeros(2)) if off == 0.0 else (2, np.array([off, 0.0]))
         if self.kind == "sine":
-            return 1, np.array([off, 1.0, p["amplitude"], p["frequency"], p.get("phase", 0.0)])
+            return 1, np.array([off, 1.0, g * p["amplitude"], p["frequency"], p.get("phase", 0.0)])
         if self.kind == "multisine":
             n = len(p["amplitudes"])
             ph = p.get("phases", [0.0] * n)
             arr = [off, float(n)]
             for a, w, f in zip(p["amplitudes"], p["frequencies"], ph):
-                arr += [a, w, f]
+                arr += [g * a, w, f]
             return 1, np.array(arr)
         if self.kind == "ramp":
-            return 2, np.array([off, p["rate"]])
+            return 2, np.array([off, g * p["rate"]])
         if self.kind == "step":
-            return 6, np.array([off, off + p["value"], p.get("time", 0.0)])
-        return 3, np.array([off, p["amplitude"], p["frequency_start"], p["frequency_end"], p["duration"]])
+            return 6, np.array([off, off + g * p["value"], p.get("time", 0.0)])
+        return 3, np.array([off, g * p["amplitude"], p["frequency_start"], p["frequency_end"], p["duration"]])
 
     def evaluate(self, t: Any) -> np.ndarray:
         """Value and two derivatives at times ``t``.
@@ -251,6 +255,7 @@ class Signal:
         a ramp's value range is ``(-inf, inf)``."""
         p = self.params
         off = p.get("offset", 0.0)
+        g = abs(p.get("gain", 1.0))
         if self.data is not None:
             ld = self.data
             return tuple((float(np.min(a)), float(np.max(a)))  # type: ignore[return-value]
@@ -258,20 +263,21 @@ class Signal:
         if self.kind in ("sine", "multisine"):
             amps = p["amplitudes"] if self.kind == "multisine" else [p["amplitude"]]
             ws = p["frequencies"] if self.kind == "multisine" else [p["frequency"]]
-            a0 = sum(abs(a) for a in amps)
-            a1 = sum(abs(a * w) for a, w in zip(amps, ws))
-            a2 = sum(abs(a * w * w) for a, w in zip(amps, ws))
+            a0 = g * sum(abs(a) for a in amps)
+            a1 = g * sum(abs(a * w) for a, w in zip(amps, ws))
+            a2 = g * sum(abs(a * w * w) for a, w in zip(amps, ws))
             return (off - a0, off + a0), (-a1, a1), (-a2, a2)
         if self.kind == "chirp":
-            a = abs(p["amplitude"])
+            a = g * abs(p["amplitude"])
             w = max(abs(p["frequency_start"]), abs(p["frequency_end"]))
             k = abs(p["frequency_end"] - p["frequency_start"]) / p["duration"]
             return (off - a, off + a), (-a * w, a * w), (-(a * k + a * w * w), a * k + a * w * w)
         if self.kind == "step":
-            lo, hi = sorted((off, off + p["value"]))
+            lo, hi = sorted((off, off + p.get("gain", 1.0) * p["value"]))
             return (lo, hi), (0.0, 0.0), (0.0, 0.0)
         if self.kind == "ramp":  # the value is unbounded: give FSNN domains explicitly
-            return (-math.inf, math.inf), (p["rate"], p["rate"]), (0.0, 0.0)
+            r = p.get("gain", 1.0) * p["rate"]
+            return (-math.inf, math.inf), (r, r), (0.0, 0.0)
         return (off, off), (0.0, 0.0), (0.0, 0.0)
 
 
