@@ -77,7 +77,8 @@ def test_cli_writes_the_replay(machine_log, tmp_path, capsys):
     import pandas as pd
 
     r = pd.read_csv(tmp_path / "o" / "r_replay.csv")
-    assert list(r.columns) == ["t", "force_sim", "force_measured", "q_sim", "q_measured"]
+    assert list(r.columns) == ["t", "force_sim", "force_controller", "force_disturbance", "force_measured",
+                               "q_sim", "q_measured"]
     np.testing.assert_allclose(r["force_sim"], r["force_measured"], atol=1e-9)
 
 

@@ -365,13 +365,14 @@ def _build(d: dict[str, Any], src: str, old: Scenario | None, changed: frozenset
             raise ConfigError(f"{src}: metrics.{k} = {v:g} s is longer than the run "
                               f"(time.duration = {time.duration:g} s)")
     replay = None if old is None else old.replay
-    if new("replay", "reference"):
+    if new("replay", "reference", "disturbance"):
         replay = None
         if "replay" in d:
             from .replay import ReplaySpec
 
             try:
-                replay = ReplaySpec.from_dict(d["replay"], ref.params if ref.kind == "log" else {}, base)
+                replay = ReplaySpec.from_dict(d["replay"], ref.params if ref.kind == "log" else {}, base,
+                                              disturbance_kind=dist.kind)
             except ConfigError as exc:
                 raise ConfigError(f"{src}: {exc}") from None
     sc = Scenario(plant, ref, controller, law, time, dist, initial, metrics, name, desc, replay)

@@ -747,7 +747,8 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
     if scenario.replay is not None and code == 0:
         from .replay import replay_compare
 
-        res.extra["replay"], res.replay_signals = replay_compare(res, scenario.replay)
+        res.extra["replay"], res.replay_signals = replay_compare(
+            res, scenario.replay, disturbance_offset=float(scenario.disturbance.params.get("offset", 0.0)))
     if code and raise_on_failure:
         extra = ""
         if f is not None and f > 2:
