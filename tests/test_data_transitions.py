@@ -18,8 +18,12 @@ from fsnn_toolbox.errors import DatasetError, ParameterError
 ROOT = Path(__file__).resolve().parents[1]
 LOG = ROOT / "datasets" / "brake_wheel.csv"
 J_TRUE = json.loads((ROOT / "datasets" / "brake_wheel_params.json").read_text())["inertia_kg_m2"]
+# cutoff fs/20 = 50 Hz: the shipped log's position is a 17-bit encoder's, and at the default
+# fs/10 the quantisation noise of the second derivative biases J low by errors-in-variables
+# (measured -11.5 % without the transitions); the reference's top tone is 0.75 Hz
 FIT = dict(target="tau_Nm", inputs=["velocity"], linear=["acceleration"], time="t_s",
-           position="q_rad", n_harmonics=5, form="tensor", jump=["velocity"], jump_kind="stribeck")
+           position="q_rad", cutoff=50.0, n_harmonics=5, form="tensor", jump=["velocity"],
+           jump_kind="stribeck")
 
 
 def test_transitions_of_a_known_stick_pattern() -> None:
@@ -68,8 +72,8 @@ def test_brake_wheel_inertia_within_2_percent_without_the_transitions() -> None:
     without = fit_log(LOG, **FIT, exclude_transitions=0.05)
     j0 = with_them.model.linear_coef_[0] / J_TRUE - 1
     j1 = without.model.linear_coef_[0] / J_TRUE - 1
-    assert j0 > 0.2                         # +32 % with the transitions in the regression
-    assert abs(j1) < 0.02                   # within 2 % without them (measured +0.70 %)
+    assert j0 > 0.2                         # +68 % with the transitions in the regression
+    assert abs(j1) < 0.02                   # within 2 % without them (measured -0.90 %)
     assert without.n_transitions == 48
     assert without.n_excluded_transitions == without.n_excluded > 0
     assert without.document["data"]["exclude_transitions"] == 0.05
@@ -78,7 +82,7 @@ def test_brake_wheel_inertia_within_2_percent_without_the_transitions() -> None:
 
 def test_cli_exclude_transitions(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     args = ["fit", str(LOG), "--time", "t_s", "--position", "q_rad", "--target", "tau_Nm",
-            "--input", "velocity", "--linear", "acceleration", "--harmonics", "5", "--form",
+            "--cutoff", "50", "--input", "velocity", "--linear", "acceleration", "--harmonics", "5", "--form",
             "tensor", "--jump", "velocity", "--jump-kind", "stribeck", "-o",
             str(tmp_path / "m.json")]
     assert main([*args, "--exclude-transitions", "0.05", "--json"]) == 0

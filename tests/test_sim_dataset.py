@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "datasets"
 
@@ -18,6 +19,36 @@ def test_brake_wheel_log_regenerates_bit_for_bit(tmp_path):
     spec.loader.exec_module(mod)
     out = mod.make(tmp_path)
     assert out.read_bytes() == (ROOT / "brake_wheel.csv").read_bytes()
+
+
+def _module():  # noqa: ANN202
+    spec = importlib.util.spec_from_file_location("make_brake_wheel", ROOT / "make_brake_wheel.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_brake_wheel_sensor_model_is_the_stated_one(tmp_path):
+    """The shipped log reads a quantised encoder and a noisy torque; --ideal is noise-free."""
+    mod = _module()
+    p = json.loads((ROOT / "brake_wheel_params.json").read_text())
+    sens = p["sensor"]
+    assert sens["encoder_counts_per_rev"] >= 10_000
+    d = pd.read_csv(ROOT / "brake_wheel.csv")
+    dq = 2 * np.pi / sens["encoder_counts_per_rev"]
+    counts = d.q_rad.to_numpy() / dq
+    assert np.max(np.abs(counts - np.round(counts))) < 1e-6      # every position a whole count
+    ideal = pd.read_csv(mod.make(tmp_path, mod.params(ideal=True)))
+    assert "sensor" not in json.loads((tmp_path / "brake_wheel_params.json").read_text())
+    # same plant run: the ideal log's torque is the applied one, the shipped one adds the noise
+    noise = d.tau_Nm.to_numpy() - ideal.tau_Nm.to_numpy()
+    assert abs(np.std(noise) / sens["torque_noise_std_Nm"] - 1) < 0.03
+    assert abs(np.corrcoef(noise[1:], noise[:-1])[0, 1]) < 0.03   # white
+    err = d.q_rad.to_numpy() - ideal.q_rad.to_numpy()
+    assert np.max(np.abs(err)) <= dq / 2 + 1e-8 and np.std(err) > dq / 10
+    np.testing.assert_array_equal(d.friction_true_Nm, ideal.friction_true_Nm)
+    with pytest.raises(ValueError, match="counts_per_rev"):
+        mod.params(counts_per_rev=0)
 
 
 def test_brake_wheel_log_content():
