@@ -96,6 +96,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="with --exclude-transitions: |first input| < V counts as stuck (default 2 %% of its max)",
     )
     p.add_argument(
+        "--stick-band",
+        choices=["events"],
+        default=None,
+        help="two-stage fit of a stick-slip log (with --exclude-transitions): the inertia on "
+        "the sliding samples, then the friction curve on every sample but the stuck "
+        "intervals, its one-sided limits at rest pinned to F(0+-) from the breakaway events",
+    )
+    p.add_argument(
         "--jump",
         action="append",
         default=[],
@@ -155,6 +163,10 @@ def _human(ident, out: str) -> str:  # noqa: ANN001
             f"{res.document['data']['exclude_transitions']:g} s of {d['n_transitions']} stick/slip "
             f"transitions (stuck: |{res.inputs[0]}| < {d['stick_velocity']:.4g})"
         )
+    if res.stick_band is not None:
+        lines.append(f"  {res.stick_band.summary(tu)}")
+        for stage in res.stages.values():
+            lines.append(f"  stage on {stage['rows']} samples: {stage['what']}")
     idf = res.identifiability
     if idf is not None:
         lines.append(f"  identifiability: {idf.summary()}")
@@ -259,6 +271,7 @@ def run(args: argparse.Namespace) -> int:
         exclude_below=args.exclude_below,
         exclude_transitions=args.exclude_transitions,
         stick_velocity=args.stick_velocity,
+        stick_band=args.stick_band,
         n_harmonics=args.harmonics,
         form=args.form,
         method=args.method,

@@ -15,6 +15,7 @@ from .loader import (
     load_log,
     read_header,
 )
+from .stick import MIN_STUCK_S, StaticBand, StickEvents, static_band_from_events, stick_events
 from .transitions import STICK_FRACTION, Transitions, exclude_transitions, find_transitions
 from .units import UNKNOWN_UNIT, axis_kind, axis_units, infer_units, ratio_unit, show_unit, unit_from_name
 from .writer import write_log
@@ -36,6 +37,11 @@ __all__ = [
     "find_transitions",
     "exclude_transitions",
     "STICK_FRACTION",
+    "StickEvents",
+    "StaticBand",
+    "stick_events",
+    "static_band_from_events",
+    "MIN_STUCK_S",
     "UNKNOWN_UNIT",
     "unit_from_name",
     "infer_units",

@@ -148,8 +148,10 @@ def model_to_dict(
     data: dict[str, Any] | None = None,
     axis: str | None = None,
     identification: dict[str, Any] | None = None,
+    stick_band: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The JSON document of a fitted model (see the module docstring)."""
+    """The JSON document of a fitted model (see the module docstring); ``stick_band`` is the
+    static band from the breakaway events (:meth:`fsnn_toolbox.data.StaticBand.to_dict`)."""
     model._check_fitted()
     basis = model.basis_
     nb = basis.n_neurons
@@ -185,6 +187,8 @@ def model_to_dict(
     }
     if identification:
         doc["identification"] = identification
+    if stick_band:
+        doc["stick_band"] = stick_band
     doc = to_jsonable(doc)
     doc["content_sha256"] = _digest(doc)
     return doc

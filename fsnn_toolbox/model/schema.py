@@ -34,7 +34,7 @@ __all__ = ["ModelDocument", "validate_model_document", "model_json_schema", "EXT
            "RESERVED_TARGET_NAMES"]
 
 #: top-level keys a newer writer may add (accepted, any JSON value)
-EXTRA_TOP_KEYS: tuple[str, ...] = ()
+EXTRA_TOP_KEYS: tuple[str, ...] = ("stick_band",)
 #: column names a model's target cannot have: ``fsnn predict`` writes a column of that name
 RESERVED_TARGET_NAMES = ("prediction",)
 

@@ -62,6 +62,12 @@ class FitResult:
         Rows dropped within ``+-exclude_transitions`` s of them.
     stick_velocity : float or None
         The stuck band used to find them (velocity unit).
+    stick_band : StaticBand or None
+        With ``stick_band="events"``: ``F(0+)``, ``F(0-)`` from the breakaway events (the
+        fitted curve's one-sided limits at rest are pinned to them).
+    stages : dict
+        With ``stick_band="events"``: what each stage fitted on which rows (``inertia``:
+        the sliding rows, transitions out; ``friction``: every row but the stuck intervals).
     """
 
     model: FSNNRegressor
@@ -82,6 +88,8 @@ class FitResult:
     n_transitions: int = 0
     n_excluded_transitions: int = 0
     stick_velocity: float | None = None
+    stick_band: Any = None
+    stages: dict[str, Any] = field(default_factory=dict)
 
     @property
     def columns(self) -> list[str]:
@@ -123,6 +131,8 @@ class FitResult:
             "n_transitions": self.n_transitions,
             "n_excluded_transitions": self.n_excluded_transitions,
             "stick_velocity": self.stick_velocity,
+            "stick_band": self.stick_band.to_dict() if self.stick_band is not None else None,
+            "stages": dict(self.stages) or None,
             "identifiability": self.identifiability.to_dict() if self.identifiability else None,
             "metrics": {
                 "estimation": self.estimation.to_dict(),
@@ -190,6 +200,8 @@ def fit_log(
     exclude_column: str | None = None,
     exclude_transitions: float | None = None,
     stick_velocity: float | None = None,
+    stick_band: str | None = None,
+    min_stuck: float | None = None,
     n_harmonics: int | Sequence[int] = 2,
     form: str = "product",
     method: str = "lstsq",
@@ -230,8 +242,20 @@ def fit_log(
         filtered acceleration is smeared while the friction jumps, which biases the
         inertia term.  Applied to the whole log before ``exclude_below`` and the split.
     stick_velocity : float, optional
-        ``|exclude_column|`` below this counts as stuck when finding transitions (default
-        2 % of its largest value).
+        ``|exclude_column|`` below this counts as stuck when finding transitions and stuck
+        intervals (default 2 % of its largest value).
+    stick_band : {"events"}, optional
+        The two-stage fit of a stick-slip log (needs ``time``, ``exclude_transitions`` and
+        ``method="lstsq"``): stage 1 fits the linear terms (the inertia) on the sliding
+        samples with the transitions out, as ``exclude_transitions`` alone does; stage 2
+        fixes them and fits the friction curve on every sample but the stuck intervals
+        (the Stribeck region included), with the curve's one-sided limits at rest pinned
+        to ``F(0+)``, ``F(0-)`` estimated from the breakaway events
+        (:func:`fsnn_toolbox.data.static_band_from_events`).  The static band is then the
+        same in ``predict``, ``compare``, the model plant and the exported C.
+    min_stuck : float, optional
+        Shortest stuck interval of an event, s (default
+        :data:`fsnn_toolbox.data.MIN_STUCK_S`).
     n_harmonics, form, method, jump, jump_kind, ridge, learning_rate,
     learning_rate_fraction, epochs, random_state, **estimator_params
         :class:`FSNNRegressor` parameters (``jump`` names inputs).
@@ -257,6 +281,7 @@ def fit_log(
         ds, path, position, target=target, inputs=inputs, linear=linear, valid_fraction=valid_fraction,
         exclude_below=exclude_below, exclude_column=exclude_column,
         exclude_transitions=exclude_transitions, stick_velocity=stick_velocity,
+        stick_band=stick_band, min_stuck=min_stuck,
         n_harmonics=n_harmonics, form=form, method=method, jump=jump, jump_kind=jump_kind,
         ridge=ridge, learning_rate=learning_rate, learning_rate_fraction=learning_rate_fraction,
         epochs=epochs, random_state=random_state, **estimator_params)
@@ -352,6 +377,8 @@ def fit_dataset(
     exclude_column: str | None = None,
     exclude_transitions: float | None = None,
     stick_velocity: float | None = None,
+    stick_band: str | None = None,
+    min_stuck: float | None = None,
     n_harmonics: int | Sequence[int] = 2,
     form: str = "product",
     method: str = "lstsq",
@@ -379,7 +406,7 @@ def fit_dataset(
         The position column (it decides the axis kind from its unit); default the one the
         signals were derived from.
     valid_fraction, exclude_below, exclude_column, exclude_transitions, stick_velocity,
-    n_harmonics, form, method, jump, jump_kind, ridge, learning_rate,
+    stick_band, min_stuck, n_harmonics, form, method, jump, jump_kind, ridge, learning_rate,
     learning_rate_fraction, epochs, random_state, **estimator_params
         As :func:`fit_log`.
 
@@ -399,6 +426,7 @@ def fit_dataset(
         keep_only_fit_columns=True, target=target, inputs=inputs, linear=linear,
         valid_fraction=valid_fraction, exclude_below=exclude_below, exclude_column=exclude_column,
         exclude_transitions=exclude_transitions, stick_velocity=stick_velocity,
+        stick_band=stick_band, min_stuck=min_stuck,
         n_harmonics=n_harmonics, form=form, method=method, jump=jump, jump_kind=jump_kind,
         ridge=ridge, learning_rate=learning_rate, learning_rate_fraction=learning_rate_fraction,
         epochs=epochs, random_state=random_state, **estimator_params)
@@ -428,9 +456,24 @@ def _fit_loaded(
     epochs: int,
     random_state: int,
     keep_only_fit_columns: bool = False,
+    stick_band: str | None = None,
+    min_stuck: float | None = None,
     **estimator_params: Any,
 ) -> FitResult:
     ds.require_variation(inputs)
+    full = ds
+    if stick_band is not None:
+        if stick_band != "events":
+            raise ParameterError(f"stick_band must be 'events' or None, got {stick_band!r}")
+        if exclude_transitions is None or method != "lstsq":
+            raise ParameterError("stick_band='events' is the two-stage least-squares fit: it needs "
+                                 "exclude_transitions (stage 1, the inertia on sliding samples) and "
+                                 "method='lstsq'")
+        if not jump:
+            raise ParameterError("stick_band='events' pins the jump's one-sided limits: it needs "
+                                 "a jump input (jump=[...])")
+    elif min_stuck is not None:
+        raise ParameterError("min_stuck is only used with stick_band='events'")
     n_trans, n_trans_drop, stick = 0, 0, None
     if exclude_transitions is not None:
         from ..data import exclude_transitions as _drop_transitions
@@ -472,6 +515,14 @@ def _fit_loaded(
         # stated once in the result (identifiability) instead of warned about
         warnings.simplefilter("ignore", IllConditionedWarning)
         model.fit(Xe, ye)
+    band = None
+    stages: dict[str, Any] = {}
+    if stick_band is not None:
+        ds, est, val, model, band, stages = _friction_stage(
+            full, model, path, target=target, inputs=inputs, linear=linear,
+            column=exclude_column or inputs[0], stick_velocity=stick_velocity,
+            min_stuck=min_stuck, valid_fraction=valid_fraction, n_stage1=len(est))
+        Xe, ye = est.matrix(cols), est.column(target)
     n_in = len(inputs)
     gram = model._ne.full_gram() if getattr(model, "_ne", None) is not None else None
     ident = identifiability(model.basis_, Xe[:, :n_in], Xe[:, n_in:] if linear else None, gram=gram)
@@ -504,10 +555,13 @@ def _fit_loaded(
         "n_transitions": n_trans,
         "n_excluded_transitions": n_trans_drop,
     }
+    if stages:
+        data["stages"] = stages
     from ..data.units import axis_kind
 
     axis = axis_kind(ds.units, position, target, *cols)
-    doc = model_to_dict(model, target=target, units=units, metrics=metrics, data=data, axis=axis)
+    doc = model_to_dict(model, target=target, units=units, metrics=metrics, data=data, axis=axis,
+                        stick_band=band.to_dict() if band is not None else None)
     return FitResult(
         model=model,
         target=target,
@@ -527,7 +581,81 @@ def _fit_loaded(
         n_transitions=n_trans,
         n_excluded_transitions=n_trans_drop,
         stick_velocity=stick,
+        stick_band=band,
+        stages=stages,
     )
+
+
+def _friction_stage(full: Dataset, stage1: FSNNRegressor, path: Any, *, target: str,
+                    inputs: list[str], linear: list[str], column: str,
+                    stick_velocity: float | None, min_stuck: float | None,
+                    valid_fraction: float, n_stage1: int) -> tuple[Any, ...]:
+    """Stage 2 of ``stick_band="events"``: the linear terms of ``stage1`` fixed, the friction
+    curve fitted on every row of ``full`` outside the stuck intervals, its one-sided limits
+    at rest pinned to the breakaway events' ``F(0+)``, ``F(0-)``."""
+    from ..data.stick import MIN_STUCK_S, static_band_from_events, stick_events
+
+    if full.time is None:
+        raise DatasetError(f"{path}: stick_band='events' needs a time column (--time)")
+    drive = full.column(target)
+    ev = stick_events(full.column(full.time), full.column(column), drive,
+                      stick_velocity=stick_velocity,
+                      min_stuck=MIN_STUCK_S if min_stuck is None else min_stuck)
+    band = static_band_from_events(ev)
+    if not band.complete:
+        raise DatasetError(
+            f"{path}: stick_band='events' needs at least two slip onsets in each direction; found "
+            f"{band.n_plus} positive and {band.n_minus} negative (stuck: |{column}| < "
+            f"{ev.stick_velocity:.4g} for at least {ev.min_stuck:g} s)")
+    stuck = ev.stuck_mask(len(full))
+    ds = full._replace(full.frame.loc[~stuck], n_excluded=full.n_excluded + int(np.count_nonzero(stuck)))
+    est, val = ds.split(valid_fraction)
+    cols = inputs + linear
+    n_in = len(inputs)
+    coef = np.asarray(stage1.linear_coef_, dtype=float)
+    Xe, ye = est.matrix(cols), est.column(target)
+    y_fric = ye - (Xe[:, n_in:] @ coef if linear else 0.0)
+    params = stage1.get_params()
+    # the Stribeck velocity of the jump neuron, searched on the friction curve (linear terms fixed)
+    probe = FSNNRegressor(**{**params, "n_linear": 0, "input_names": inputs})
+    probe.fit(Xe[:, :n_in], y_fric)
+    vs = probe.basis_.stribeck_velocity
+    model = FSNNRegressor(**{**params, "stribeck_velocity": vs[0] if vs else None})
+    model.fit(Xe, ye)
+    basis = model.basis_
+    nb = basis.n_neurons
+    # equality constraints: each linear coefficient as stage 1 found it; phi(0+-) . w = F(0+-)
+    rows, rhs = [], []
+    for k, c in enumerate(coef):
+        e = np.zeros(nb + coef.size)
+        e[nb + k] = 1.0
+        rows.append(e)
+        rhs.append(float(c))
+    ji = basis.jump[0]
+    for sgn, f0 in ((1.0, band.f0_plus), (-1.0, band.f0_minus)):
+        x0 = np.zeros((1, n_in))
+        x0[0, ji] = sgn * 1e-12 * max(1.0, abs(basis.domain[ji][1] - basis.domain[ji][0]))
+        phi = np.concatenate([basis.features(x0)[0], np.zeros(coef.size)])
+        rows.append(phi)
+        rhs.append(float(f0))
+    A, b = np.array(rows), np.array(rhs)
+    G = model._ne.full_gram() + model.ridge * np.eye(nb + coef.size)
+    r = model._ne.rhs
+    kkt = np.block([[G, A.T], [A, np.zeros((A.shape[0], A.shape[0]))]])
+    import scipy.linalg
+
+    sol = scipy.linalg.lstsq(kkt, np.concatenate([r, b]), lapack_driver="gelsy")[0]
+    model.weights_ = np.ascontiguousarray(sol[: nb + coef.size])
+    model.jump_effect_ = None  # the unconstrained fit's figure: not this solution's
+    stages = {
+        "inertia": {"rows": n_stage1, "what": "linear terms, least squares on the sliding samples "
+                    "(the transitions' windows out)", "coefficients": dict(zip(linear, coef.tolist()))},
+        "friction": {"rows": len(est), "what": "friction curve on every estimation sample but the "
+                     f"{len(ev)} stuck intervals (|{column}| < {ev.stick_velocity:.4g} for >= "
+                     f"{ev.min_stuck:g} s), linear terms fixed, one-sided limits at rest pinned "
+                     "to the breakaway events", "n_stuck_rows": int(np.count_nonzero(stuck))},
+    }
+    return ds, est, val, model, band, stages
 
 
 @short_repr("model.target", "metrics.relative_error_percent", "outside_domain_fraction")

@@ -130,6 +130,12 @@ class FitSpec:
     stick_velocity : float or None
         Stuck band ``|velocity| < stick_velocity`` of the transitions and of the slipping
         samples that ``fit_quality`` judges (default 2 % of the largest ``|velocity|``).
+    stick_band : {"events"} or None
+        The two-stage fit (:func:`fsnn_toolbox.model.workflow.fit_log`'s ``stick_band``):
+        the inertia on the sliding samples, the friction on every sample but the stuck
+        intervals, the static band from the breakaway events.
+    min_stuck : float or None
+        Shortest stuck interval of an event, s.
     learning_rate_fraction : float
         Delta-rule rate as a fraction of ``eta_max_sample`` (the paper: 0.25).
     delta_epochs : int
@@ -153,6 +159,8 @@ class FitSpec:
     exclude_below: float | None = None
     exclude_transitions: float | None = None
     stick_velocity: float | None = None
+    stick_band: str | None = None
+    min_stuck: float | None = None
     learning_rate_fraction: float = DEFAULT_LEARNING_RATE_FRACTION
     delta_epochs: int = 20
     random_state: int = 0
@@ -455,6 +463,12 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
     fit = FitSpec(**fit_kw, random_state=seed)
     if fit.exclude_transitions is not None and data.time is None:
         raise ConfigError(f"{src}: [fit].exclude_transitions needs [data].time (the time column)")
+    if fit.stick_band is not None and (fit.exclude_transitions is None or not fit.jump
+                                       or fit.method != "lstsq"):
+        raise ConfigError(f"{src}: [fit].stick_band = 'events' is the two-stage least-squares fit: "
+                          "it needs [fit].exclude_transitions, a [fit].jump input and method 'lstsq'")
+    if fit.min_stuck is not None and fit.stick_band is None:
+        raise ConfigError(f"{src}: [fit].min_stuck is only used with [fit].stick_band")
 
     cl = doc.closed_loop or ClosedLoopTable.model_validate({})
     runs = []

@@ -81,6 +81,9 @@ class FitTable(Table):
     exclude_below: Pos = None
     exclude_transitions: Pos = None
     stick_velocity: Pos = None
+    stick_band: Annotated[str, OneOf(("events",))] | None = Field(
+        None, description="'events': the two-stage fit, the static band from the breakaway events")
+    min_stuck: Pos = None
     learning_rate_fraction: float | None = Field(None, gt=0, le=1, allow_inf_nan=False,
                                                  description="a finite number > 0 and <= 1")
     delta_epochs: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")

@@ -1,0 +1,129 @@
+"""The static band from the breakaway events, and the two-stage fit that pins the curve to it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fsnn_toolbox.data import static_band_from_events, stick_events
+from fsnn_toolbox.errors import DatasetError, ParameterError
+from fsnn_toolbox.model import load_model
+from fsnn_toolbox.model.workflow import fit_dataset, load_fit_data
+
+ROOT = Path(__file__).resolve().parents[1]
+LOG = ROOT / "datasets" / "brake_wheel.csv"
+TRUE = json.loads((ROOT / "datasets" / "brake_wheel_params.json").read_text())
+KW = dict(target="tau_Nm", inputs=["velocity"], linear=["acceleration"])
+
+
+def test_events_of_a_known_stick_pattern() -> None:
+    t = np.arange(2000) * 1e-3
+    v = np.sin(2 * np.pi * t)                       # two reversals through zero (fast)
+    v[300:400] = 0.0                                # stuck 100 ms, leaves forward (v > 0 at 400)
+    v[700:760] = 0.0                                # stuck 60 ms, leaves backward
+    u = np.zeros_like(t)
+    u[300:400] = np.linspace(0.2, 1.0, 100)         # the drive rises to the breakaway
+    u[700:760] = np.linspace(-0.1, -0.9, 60)
+    ev = stick_events(t, v, u, stick_velocity=0.05)
+    assert len(ev) == 2                             # the fast reversals are not sticks
+    assert ev.start.tolist() == [300, 700] and ev.stop.tolist() == [400, 760]
+    assert ev.direction.tolist() == [1.0, -1.0]
+    np.testing.assert_allclose(ev.breakaway, [1.0, -0.9])
+    band = static_band_from_events(ev)
+    assert band.f0_plus == pytest.approx(1.0) and band.n_plus == 1
+    assert not band.complete and np.isnan(band.ci95_plus[0])   # one event: no interval
+    assert stick_events(t, v, u, stick_velocity=0.05, min_stuck=0.08).start.tolist() == [300]
+    with pytest.raises(ParameterError, match="min_stuck"):
+        stick_events(t, v, u, min_stuck=0.0)
+    with pytest.raises(ParameterError, match="same length"):
+        stick_events(t, v, u[:-1])
+
+
+def test_confidence_interval_is_students_t() -> None:
+    from scipy import stats
+
+    rng = np.random.default_rng(3)
+    x = 1.2 + 0.01 * rng.standard_normal(9)
+    from fsnn_toolbox.data.stick import _mean_ci
+
+    m, (lo, hi), sd = _mean_ci(x)
+    ref = stats.t.interval(0.95, x.size - 1, loc=x.mean(), scale=stats.sem(x))
+    assert m == pytest.approx(x.mean()) and sd == pytest.approx(np.std(x, ddof=1))
+    np.testing.assert_allclose([lo, hi], ref, rtol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def loaded():  # noqa: ANN201
+    return load_fit_data(LOG, **KW, time="t_s", position="q_rad", cutoff=50.0)
+
+
+@pytest.fixture(scope="module")
+def two_stage(loaded):  # noqa: ANN001, ANN201
+    return fit_dataset(loaded, **KW, exclude_transitions=0.05, n_harmonics=5, form="tensor",
+                       jump=["velocity"], jump_kind="stribeck", stick_band="events")
+
+
+def test_two_stage_band_on_the_shipped_log(two_stage, tmp_path) -> None:  # noqa: ANN001
+    fs = TRUE["friction"]["fs"] * TRUE["normal_force"]
+    b = two_stage.stick_band
+    assert b.complete and b.n_plus + b.n_minus >= 20
+    # within 2 % of the generator's +-1.2 N m (measured 1.194 / -1.197); the old fit: +-0.02
+    assert abs(b.f0_plus / fs - 1) < 0.02 and abs(-b.f0_minus / fs - 1) < 0.02
+    assert 0 < b.ci95_plus[1] - b.ci95_plus[0] < 0.05
+    # the inertia is stage 1's (sliding samples, transitions out)
+    st = two_stage.stages
+    assert two_stage.model.linear_coef_[0] == pytest.approx(st["inertia"]["coefficients"]["acceleration"])
+    assert abs(two_stage.model.linear_coef_[0] / TRUE["inertia_kg_m2"] - 1) < 0.02
+    assert st["friction"]["rows"] > st["inertia"]["rows"] * 0.9
+    # the curve's one-sided limits are the events' band, in the model file and the forward model
+    path = tmp_path / "m.json"
+    two_stage.save(path)
+    saved = load_model(path)
+    doc = json.loads(path.read_text())
+    assert doc["stick_band"]["f0_plus"] == pytest.approx(b.f0_plus)
+    from fsnn_toolbox.sim.forward import ForwardModel, forward_roles
+
+    fm = ForwardModel.from_estimator(saved.estimator, saved.columns,
+                                     forward_roles(saved.columns, saved.units))
+    lo, hi = fm.static_band()
+    assert lo == pytest.approx(b.f0_minus, abs=1e-6) and hi == pytest.approx(b.f0_plus, abs=1e-6)
+
+
+def test_two_stage_keeps_the_stribeck_region(two_stage, loaded) -> None:  # noqa: ANN001
+    """Below 0.1 rad/s the two-stage curve is within 0.1 N m RMS of the true friction (the
+    one-stage fit, trained without the low-speed samples, misses it)."""
+    om = loaded.column("omega_rad_s") if "omega_rad_s" in loaded.columns else None
+    ds = load_fit_data(LOG, **KW, time="t_s", position="q_rad", cutoff=50.0,
+                       extra_columns=["omega_rad_s", "friction_true_Nm"])
+    om, fr = ds.column("omega_rad_s"), ds.column("friction_true_Nm")
+    low = (np.abs(om) >= two_stage.stick_band.stick_velocity) & (np.abs(om) < 0.1)
+    assert np.count_nonzero(low) > 100
+
+    def err(model) -> float:  # noqa: ANN001
+        p = model.predict(np.column_stack([om[low], np.zeros(low.sum())]))
+        return float(np.sqrt(np.mean((p - fr[low]) ** 2)))
+
+    one = fit_dataset(ds, **KW, exclude_transitions=0.05, n_harmonics=5, form="tensor",
+                      jump=["velocity"], jump_kind="stribeck")
+    assert err(two_stage.model) < 0.06           # measured 0.039 N m
+    assert err(one.model) > 0.1                  # measured 0.12 N m
+
+
+def test_two_stage_refuses_what_it_cannot_do(loaded) -> None:  # noqa: ANN001
+    with pytest.raises(ParameterError, match="exclude_transitions"):
+        fit_dataset(loaded, **KW, jump=["velocity"], stick_band="events")
+    with pytest.raises(ParameterError, match="jump input"):
+        fit_dataset(loaded, **KW, exclude_transitions=0.05, stick_band="events")
+    with pytest.raises(ParameterError, match="min_stuck"):
+        fit_dataset(loaded, **KW, min_stuck=0.1)
+    with pytest.raises(DatasetError, match="two slip onsets in each direction"):
+        fit_dataset(loaded, **KW, exclude_transitions=0.05, jump=["velocity"],
+                    stick_band="events", min_stuck=30.0)
+
+
+def test_old_model_files_still_load() -> None:
+    saved = load_model(ROOT / "reports" / "scenarios" / "brake_wheel_model.json")
+    assert saved.estimator.basis_.n_neurons > 0
