@@ -127,3 +127,18 @@ def test_two_stage_refuses_what_it_cannot_do(loaded) -> None:  # noqa: ANN001
 def test_old_model_files_still_load() -> None:
     saved = load_model(ROOT / "reports" / "scenarios" / "brake_wheel_model.json")
     assert saved.estimator.basis_.n_neurons > 0
+
+
+def test_cli_fit_writes_the_band(tmp_path, capsys) -> None:  # noqa: ANN001
+    from fsnn_toolbox.cli import main
+
+    args = ["fit", str(LOG), "--time", "t_s", "--position", "q_rad", "--cutoff", "50", "--target",
+            "tau_Nm", "--input", "velocity", "--linear", "acceleration", "--harmonics", "5",
+            "--form", "tensor", "--jump", "velocity", "--jump-kind", "stribeck",
+            "--exclude-transitions", "0.05", "--stick-band", "events", "-o", str(tmp_path / "m.json")]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    assert "static band from the breakaway events: F(0+) = 1.19" in out and "95 % CI" in out
+    assert json.loads((tmp_path / "m.json").read_text())["stick_band"]["n_plus"] >= 10
+    assert main([*args, "--criterion", "simulation"]) == 2
+    assert "stick_band" in capsys.readouterr().err

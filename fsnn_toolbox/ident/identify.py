@@ -236,6 +236,10 @@ def identify_log(path: str | os.PathLike[str], *, criterion: str = "equation",
         raise ParameterError(f"criterion must be one of {CRITERIA}, got {criterion!r}")
     if criterion == "simulation":
         _check_plant(fit_kwargs)
+        if fit_kwargs.get("stick_band") is not None:
+            raise ParameterError("stick_band='events' pins the curve's one-sided limits by least "
+                                 "squares; the simulation criterion's refinement would move them "
+                                 "(use one or the other)")
     res = fit_log(path, **fit_kwargs)
     ds = res.dataset
     target = res.target
@@ -358,7 +362,8 @@ def identify_log(path: str | os.PathLike[str], *, criterion: str = "equation",
     metrics = {**(doc.get("metrics") or {}), "estimation": res.estimation.to_dict(),
                "validation": res.validation.to_dict() if res.validation else None}
     new_doc = model_to_dict(res.model, target=target, units=dict(doc.get("units") or {}), metrics=metrics,
-                            data=doc.get("data"), axis=doc.get("axis"), identification=ident)
+                            data=doc.get("data"), axis=doc.get("axis"), identification=ident,
+                            stick_band=doc.get("stick_band"))
     res = dataclasses.replace(res, document=new_doc)
     return IdentResult(fit=res, criterion=criterion, models=models, units=qunits,
                        resid_equation=r_eq, resid_simulation=r_sim, note=note)
