@@ -14,7 +14,7 @@ import pytest
 pin = pytest.importorskip("pinocchio")
 
 from fsnn_toolbox.cli import main  # noqa: E402
-from fsnn_toolbox.data.rows import TruncatedLogWarning, usable_rows  # noqa: E402
+from fsnn_toolbox.data.rows import TruncatedRowWarning, complete_rows  # noqa: E402
 from fsnn_toolbox.errors import ConfigError, DatasetError  # noqa: E402
 from fsnn_toolbox.robot import Arm, fit_robot, load_robot_model, load_robot_spec  # noqa: E402
 
@@ -179,16 +179,16 @@ def test_model_file_round_trip(linear_arm: tuple[Path, object], tmp_path: Path) 
 
 
 def test_short_last_row_read_with_warning_short_middle_row_error(tmp_path: Path) -> None:
-    assert usable_rows([3, 3, 3], 3, "x.csv") == 3
-    with pytest.warns(TruncatedLogWarning, match=r"x\.csv: line 3 "):
-        assert usable_rows([3, 3, 1], 3, "x.csv") == 2
+    assert complete_rows([3, 3, 3], 3, label="x.csv", first_line=1) == 3
+    with pytest.warns(TruncatedRowWarning, match=r"x\.csv: line 3 "):
+        assert complete_rows([3, 3, 1], 3, label="x.csv", first_line=1) == 2
     with pytest.raises(DatasetError, match=r"x\.csv: line 2 has 1 field"):
-        usable_rows([3, 1, 3], 3, "x.csv")
+        complete_rows([3, 1, 3], 3, label="x.csv", first_line=1)
     _write_run(tmp_path / "cut.csv", 4, n=400, cut_last=True)
     arm_spec = load_robot_spec(_spec(tmp_path, [("cut.csv", 0.0)]))
     from fsnn_toolbox.robot import read_robot_log
 
-    with pytest.warns(TruncatedLogWarning, match=r"cut\.csv: line 400 has 4 of 7 fields"):
+    with pytest.warns(TruncatedRowWarning, match=r"cut\.csv: line 400 has 4 fields, expected 7"):
         read_robot_log(tmp_path / "cut.csv", arm_spec.layout, n_joints=2, drive_gains=GAINS)
 
 

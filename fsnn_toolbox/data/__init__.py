@@ -6,18 +6,25 @@ See :mod:`fsnn_toolbox.data.loader` for what is cleaned and what is refused.
 
 from __future__ import annotations
 
-from .dataset import SPEC_KEYS, Dataset
-from .derive import default_cutoff, default_edge, derive_signals, sampling_frequency
-from .loader import (
-    DERIVED_NAMES,
-    UNIFORM_TOLERANCE,
-    NonUniformSamplingWarning,
-    load_log,
-    read_header,
-)
-from .transitions import STICK_FRACTION, Transitions, exclude_transitions, find_transitions
-from .units import UNKNOWN_UNIT, axis_kind, axis_units, infer_units, ratio_unit, show_unit, unit_from_name
-from .writer import write_log
+from typing import TYPE_CHECKING
+
+from .._lazy import lazy_face
+
+if TYPE_CHECKING:
+    from .dataset import SPEC_KEYS, Dataset
+    from .derive import default_cutoff, default_edge, derive_signals, sampling_frequency
+    from .loader import (
+        DERIVED_NAMES,
+        UNIFORM_TOLERANCE,
+        NonUniformSamplingWarning,
+        load_log,
+        read_header,
+    )
+    from .rows import TruncatedRowWarning, complete_rows, field_counts
+    from .stick import MIN_STUCK_S, StaticBand, StickEvents, static_band_from_events, stick_events
+    from .transitions import STICK_FRACTION, Transitions, exclude_transitions, find_transitions
+    from .units import UNKNOWN_UNIT, axis_kind, axis_units, infer_units, ratio_unit, show_unit, unit_from_name
+    from .writer import write_log
 
 __all__ = [
     "Dataset",
@@ -29,6 +36,9 @@ __all__ = [
     "default_cutoff",
     "sampling_frequency",
     "NonUniformSamplingWarning",
+    "TruncatedRowWarning",
+    "complete_rows",
+    "field_counts",
     "DERIVED_NAMES",
     "UNIFORM_TOLERANCE",
     "SPEC_KEYS",
@@ -36,6 +46,11 @@ __all__ = [
     "find_transitions",
     "exclude_transitions",
     "STICK_FRACTION",
+    "StickEvents",
+    "StaticBand",
+    "stick_events",
+    "static_band_from_events",
+    "MIN_STUCK_S",
     "UNKNOWN_UNIT",
     "unit_from_name",
     "infer_units",
@@ -44,3 +59,5 @@ __all__ = [
     "ratio_unit",
     "show_unit",
 ]
+
+__getattr__, __dir__ = lazy_face(__name__, __file__)

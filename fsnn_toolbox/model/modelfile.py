@@ -148,13 +148,19 @@ def model_to_dict(
     data: dict[str, Any] | None = None,
     axis: str | None = None,
     identification: dict[str, Any] | None = None,
+    stick_band: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """The JSON document of a fitted model (see the module docstring)."""
+    """The JSON document of a fitted model (see the module docstring); ``stick_band`` is the
+    static band from the breakaway events (:meth:`fsnn_toolbox.data.StaticBand.to_dict`)."""
     model._check_fitted()
     basis = model.basis_
     nb = basis.n_neurons
     names = model.input_names_
     params = {k: v for k, v in model.get_params().items()}
+    if params.get("shape") is not None:
+        from .shape import ShapeSpec
+
+        params["shape"] = ShapeSpec.coerce(params["shape"]).to_dict()  # type: ignore[union-attr]
     fit_info: dict[str, Any] = {
         "method": model.method,
         "n_samples": model.lr_bounds_.n_samples,
@@ -163,6 +169,7 @@ def model_to_dict(
         "n_epochs": model.n_iter_,
         "lstsq": model.lstsq_info_.to_dict() if model.lstsq_info_ is not None else None,
         "jump_effect": model.jump_effect_,
+        "shape": model.shape_info_.to_dict() if getattr(model, "shape_info_", None) is not None else None,
         "learning_rate_bounds": model.lr_bounds_.to_dict(float(model.learning_rate_fraction)),
     }
     doc: dict[str, Any] = {
@@ -185,6 +192,8 @@ def model_to_dict(
     }
     if identification:
         doc["identification"] = identification
+    if stick_band:
+        doc["stick_band"] = stick_band
     doc = to_jsonable(doc)
     doc["content_sha256"] = _digest(doc)
     return doc

@@ -7,7 +7,7 @@ transient is dropped at both ends.  The torque is the current times the drive ga
 torque column; its low-passed copy (the same filter) is what the fit uses by default.
 
 A log cut short in its last row is read up to it with one warning naming the file and the
-line (:func:`fsnn_toolbox.data.rows.usable_rows`); a short row elsewhere is an error.
+line (:func:`fsnn_toolbox.data.rows.complete_rows`); a short row elsewhere is an error.
 """
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ from numpy.typing import NDArray
 
 from ..data.derive import check_cutoff, default_cutoff, default_edge, derive_signals, sampling_frequency
 from ..data.resample import resample_uniform
-from ..data.rows import usable_rows
+from ..data.rows import complete_rows
 from ..errors import DatasetError
 from .spec import LogLayout
 
@@ -109,7 +109,7 @@ def _read_table(path: Path, layout: LogLayout, need: Sequence[Any]) -> tuple[NDA
         raise DatasetError(f"{label}: no data rows")
     counts = [ln.count(layout.delimiter) + 1 for ln in kept]
     n_fields = len(header) if header else counts[0]
-    n_ok = usable_rows(counts, n_fields, label, line_numbers=numbers)
+    n_ok = complete_rows(counts, n_fields, label=label, first_line=numbers[0])
     for c in need:
         if isinstance(c, int) and c >= n_fields:
             raise DatasetError(f"{label}: no column {c + 1} (the log has {n_fields} columns)")
