@@ -301,3 +301,60 @@ def _saved(model: object, d: Path) -> Path:
     p = d / "sim_model.json"
     model.save(p)  # type: ignore[attr-defined]
     return p
+
+
+@pytest.mark.slow
+def test_shaped_friction_holds_its_shape(tmp_path: Path) -> None:
+    """Under "dissipative,monotone_from=0.2" every joint's whole velocity curve (FSNN and
+    viscous term) is dissipative and non-decreasing beyond 0.2 rad/s on a fine grid, where the
+    unconstrained fit of the same data (8 harmonics, breakaway friction) is not."""
+    for i, s in enumerate((21, 22)):
+        _write_run(tmp_path / f"h{i}.csv", s, kind="stribeck", n=1500)
+    base = "[friction]\nn_harmonics = 8\nridge = 1e-10\nstick_velocity = 0.0\n"
+    free = fit_robot(load_robot_spec(_spec(tmp_path, [("h0.csv", 0.0), ("h1.csv", 0.0)], extra=base)))
+    shaped = fit_robot(load_robot_spec(_spec(tmp_path, [("h0.csv", 0.0), ("h1.csv", 0.0)],
+                                             extra=base + 'shape = "dissipative,monotone_from=0.2,bias"')))
+
+    def worst(model: object) -> float:
+        out = 0.0
+        for j in range(2):
+            lo, hi = model.fits["fsnn"].friction[j].basis.domain[0]  # type: ignore[attr-defined]
+            v = np.linspace(lo, hi, 4001)
+            f = model.friction_curve(j, v)  # type: ignore[attr-defined]
+            d = np.diff(f)[(v[:-1] >= 0.2) | (v[1:] <= -0.2)]
+            out = max(out, float(-d.min()), float(-(np.sign(v) * f)[np.abs(v) > 1e-3].min()))
+        return out
+
+    assert worst(shaped) < 1e-6
+    assert worst(free) > 1e-3
+
+
+def test_robot_report_pass_and_fail(linear_arm: tuple[Path, object], tmp_path: Path,
+                                    capsys: pytest.CaptureFixture[str]) -> None:
+    """fsnn report on a robot recipe writes the HTML with per-joint checks: PASS on the known
+    arm, FAIL (exit 3, files still written) when the error limit is below what is reached."""
+    d, _ = linear_arm
+    spec = _spec(tmp_path, [(str(d / "a.csv"), 0.0)], extra="[friction]\nn_harmonics = 2\nridge = 1e-6")
+    text = f"""[report]
+name = "two_robot"
+[robot]
+spec = "{spec}"
+[[robot.validation]]
+file = "{d / 'c.csv'}"
+[robot.checks]
+max_rel_err_percent = LIMIT
+baseline_tolerance = 1.0
+max_simulation_rms = 0.05
+"""
+    (tmp_path / "r.toml").write_text(text.replace("LIMIT", "10.0"))
+    rc, out, err = _cli(capsys, "report", str(tmp_path / "r.toml"), "--out", str(tmp_path / "o"),
+                        "--format", "html", "--json")
+    assert rc == 0, err
+    res = json.loads(out)
+    assert res["verdict"] == "PASS" and {c["joint"] for c in res["checks"]} == {"j1", "j2"}
+    html = (tmp_path / "o" / "two_robot.html").read_text()
+    assert "Friction of each joint" in html and "Base parameters" in html and "verdict pass" in html.lower()
+    (tmp_path / "r.toml").write_text(text.replace("LIMIT", "0.01"))
+    rc, out, err = _cli(capsys, "report", str(tmp_path / "r.toml"), "--out", str(tmp_path / "o"),
+                        "--format", "html")
+    assert rc == 3 and "torque error" in err

@@ -51,6 +51,10 @@ def run(args: argparse.Namespace) -> int:
     formats = [f for f in str(args.format).split(",") if f.strip()]
     from pathlib import Path
 
+    robot_doc = _robot_recipe(args.recipe)
+    if robot_doc is not None:
+        return _robot_report(args, robot_doc, formats, say)
+
     from ..report import default_out_dir, load_recipe
     from ._guard import guard_outputs
 
@@ -86,5 +90,44 @@ def run(args: argparse.Namespace) -> int:
     if not st.passed:
         sys.stderr.write("fsnn report: check failed: " + ", ".join(
             r.name for r in st.verdict_rows if not r.passed) + "\n")
+        return 3
+    return 0
+
+
+def _robot_recipe(path: str) -> dict | None:
+    """The parsed recipe when it is a robot recipe (a ``[robot]`` table), else None."""
+    import tomllib
+
+    from .._parse import loads_toml
+    from ..report.robotreport import is_robot_recipe
+
+    try:
+        doc = loads_toml(open(path, encoding="utf-8").read())
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
+        return None  # the study recipe's loader reports it
+    return doc if is_robot_recipe(doc) else None
+
+
+def _robot_report(args: argparse.Namespace, doc: dict, formats: list[str], say) -> int:  # noqa: ANN001
+    from ..report.robotreport import build_robot_report
+    from ._common import emit
+
+    out = build_robot_report(args.recipe, doc, out_dir=args.out, formats=formats, progress=say)
+    payload = out.to_dict()
+
+    def human() -> str:
+        lines = [f"{out.name}: verdict {out.verdict} ({sum(r.passed for r in out.rows)} of {len(out.rows)} checks passed)"]
+        for r in out.rows:
+            if not r.passed:
+                lines.append(f"  FAIL {r.joint} {r.name}: {r.value:.4g} {r.unit} (must be {r.relation} {r.limit:.4g})")
+        for k in ("html", "pdf"):
+            if payload[k]:
+                lines.append(f"{k.upper()}: {payload[k]}")
+        return "\n".join(lines)
+
+    emit(args, payload, human)
+    if not out.passed:
+        sys.stderr.write("fsnn report: check failed: " + ", ".join(
+            f"{r.joint} {r.name}" for r in out.rows if not r.passed) + "\n")
         return 3
     return 0

@@ -167,8 +167,8 @@ def _export(args: argparse.Namespace) -> int:
     res = export_c(est, args.out, name=args.name or f"{jname}_friction", float32=args.float32)
     payload = {"joint": jname, "header": str(res.header), "source": str(res.source),
                "functions": list(res.functions)}
-    emit(args, payload, f"joint {jname}: wrote {res.header} and {res.source} "
-                        "(input: the joint velocity twice, rad/s: x = {v, v}; output N m)")
+    inputs = "x = {v, v} (the joint velocity twice, rad/s)" if res.n_linear else "x = {v} (rad/s)"
+    emit(args, payload, f"joint {jname}: wrote {res.header} and {res.source} (input {inputs}; output N m)")
     return 0
 
 

@@ -29,6 +29,25 @@ from ..model.basis import FourierBasis
 __all__ = ["JointFriction"]
 
 
+class _CurveBasis:
+    """An FSNN basis with the viscous column appended (the first neuron stays the bias)."""
+
+    def __init__(self, basis: FourierBasis, viscous: bool) -> None:
+        self.basis = basis
+        self.viscous = viscous
+        self.n_inputs = 1
+        self.input_names = basis.input_names
+        self.domain = basis.domain
+        self.n_neurons = basis.n_neurons + int(viscous)
+
+    def evaluate(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
+        P = self.basis.evaluate(X)
+        if not self.viscous:
+            return P
+        x = np.asarray(X, dtype=np.float64).reshape(-1, 1)
+        return np.concatenate([P, x], axis=1)
+
+
 @dataclass(frozen=True)
 class JointFriction:
     """The friction features of one joint.
@@ -42,17 +61,21 @@ class JointFriction:
         Velocity basis (``fsnn`` only).
     position_harmonics : int
         Harmonics of the joint angle (0: none).
+    viscous : bool
+        A viscous column ``b v`` beside the FSNN basis (left out under shape constraints,
+        which act on the basis: the FSNN alone is then the whole curve).
     """
 
     kind: str
     stick_velocity: float
     basis: FourierBasis | None = None
     position_harmonics: int = 0
+    viscous: bool = True
 
     @classmethod
     def build(cls, kind: str, v: NDArray[np.float64], *, n_harmonics: int = 3, jump: str = "sign",
               stribeck_velocity: float = 0.05, stick_velocity: float = 0.01,
-              position_harmonics: int = 0, name: str = "v") -> JointFriction:
+              position_harmonics: int = 0, name: str = "v", viscous: bool = True) -> JointFriction:
         """Friction features for a joint whose fit velocities are ``v``."""
         if kind == "linear":
             return cls("linear", float(stick_velocity))
@@ -63,7 +86,7 @@ class JointFriction:
             if jump == "stribeck":
                 kw["stribeck_velocity"] = [stribeck_velocity]
         basis = FourierBasis.from_data(vv[:, None], n_harmonics, input_names=[name], **kw)
-        return cls("fsnn", float(stick_velocity), basis, int(position_harmonics))
+        return cls("fsnn", float(stick_velocity), basis, int(position_harmonics), bool(viscous))
 
     def _dead(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.where(np.abs(v) < self.stick_velocity, 0.0, v)
@@ -74,7 +97,7 @@ class JointFriction:
         if self.kind == "linear":
             return 3
         assert self.basis is not None
-        return self.basis.n_neurons + 1 + 2 * self.position_harmonics
+        return self.basis.n_neurons + int(self.viscous) + 2 * self.position_harmonics
 
     def names(self) -> list[str]:
         """Feature names."""
@@ -82,7 +105,7 @@ class JointFriction:
             return ["viscous", "coulomb", "offset"]
         assert self.basis is not None
         pos = [f"{f}({k} q)" for k in range(1, self.position_harmonics + 1) for f in ("cos", "sin")]
-        return [*self.basis.feature_names(), "viscous", *pos]
+        return [*self.basis.feature_names(), *(["viscous"] if self.viscous else []), *pos]
 
     def features(self, v: NDArray[np.float64], q: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """Feature matrix, shape ``(n, n_features)``, for velocity ``v`` (rad/s) and angle ``q``."""
@@ -90,13 +113,22 @@ class JointFriction:
         if self.kind == "linear":
             return np.column_stack([vv, np.sign(vv), np.ones_like(vv)])
         assert self.basis is not None
-        cols = [self.basis.evaluate(vv[:, None]), vv[:, None]]
+        cols = [self.basis.evaluate(vv[:, None])]
+        if self.viscous:
+            cols.append(vv[:, None])
         if self.position_harmonics:
             qq = np.asarray(q, dtype=np.float64)
             k = np.arange(1, self.position_harmonics + 1)
             ang = qq[:, None] * k[None, :]
             cols.append(np.stack([np.cos(ang), np.sin(ang)], axis=2).reshape(qq.size, -1))
         return np.concatenate(cols, axis=1)
+
+    def curve_basis(self) -> _CurveBasis:
+        """The velocity part of the features as a one-input "basis" (the FSNN neurons, then the
+        viscous column): what :func:`fsnn_toolbox.model.shape.shape_constraints` needs to
+        constrain the whole velocity curve, viscous term included."""
+        assert self.basis is not None
+        return _CurveBasis(self.basis, self.viscous)
 
     def curve(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
         """Friction torque (N m) at velocities ``v`` with weights ``w`` (position terms left out)."""
@@ -108,7 +140,7 @@ class JointFriction:
         """JSON-ready form."""
         return {"kind": self.kind, "stick_velocity": self.stick_velocity,
                 "basis": None if self.basis is None else self.basis.to_dict(),
-                "position_harmonics": self.position_harmonics}
+                "position_harmonics": self.position_harmonics, "viscous": self.viscous}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> JointFriction:
@@ -118,4 +150,4 @@ class JointFriction:
         if not (math.isfinite(sv) and sv >= 0):
             raise ValueError("stick_velocity must be >= 0")
         return cls(str(d["kind"]), sv, None if b is None else FourierBasis.from_dict(b),
-                   int(d.get("position_harmonics", 0)))
+                   int(d.get("position_harmonics", 0)), bool(d.get("viscous", True)))

@@ -15,6 +15,10 @@ standard deviation of each joint, the rows of joint ``j`` are divided by it, and
 are scaled to unit norm; ``ridge`` is added to that scaled Gram matrix.  Standard deviations of
 the parameters are ``sqrt(diag(s^2 (X^T X + ridge)^-1))`` of the weighted problem.
 
+With a friction shape (``[friction] shape``, :mod:`fsnn_toolbox.model.shape`) every solve
+(the folds' and the final one) is the QP under every joint's shape constraints on its whole
+velocity curve (FSNN neurons and the viscous term); the weighting pass stays unconstrained.
+
 Harmonics and ridge are chosen by blocked cross-validation **on the fit runs only**: each run
 is cut into ``folds`` contiguous blocks, fold ``i`` holds out the ``i``-th block of every run,
 and the score is the six-joint mean of ``100 ||tau_hat - tau|| / ||tau||`` on the held-out
@@ -215,11 +219,13 @@ class _Grams:
         return _Grams(self.G - o.G, self.b - o.b, self.yy - o.yy, self.n - o.n)
 
 
-def _solve_grams(g: _Grams, ridge: float, w: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _solve_grams(g: _Grams, ridge: float, w: NDArray[np.float64], constraints: Any = None
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Ridge LS with joint weights ``w`` on unit-norm columns: ``theta`` and the covariance factor.
 
-    The one place a constrained solver plugs in (the shape-constrained QP, ``G w >= h`` on a
-    velocity grid, when the friction-shape module lands)."""
+    With ``constraints`` (a :class:`~fsnn_toolbox.model.shape.ShapeConstraints` on ``theta``)
+    the same problem is the QP of :func:`~fsnn_toolbox.model.shape.solve_shaped_normal`; the
+    covariance factor is then the unconstrained one (a local figure where no row is active)."""
     import scipy.linalg as sl
 
     G = np.einsum("j,jpq->pq", w, g.G)
@@ -227,6 +233,19 @@ def _solve_grams(g: _Grams, ridge: float, w: NDArray[np.float64]) -> tuple[NDArr
     sc = np.sqrt(np.clip(np.diag(G), 0, None))
     sc[sc == 0] = 1.0
     A = G / sc[:, None] / sc[None, :]
+    if constraints is not None:
+        from ..model.shape import ShapeConstraints, solve_shaped_normal
+
+        cs = ShapeConstraints.from_arrays(constraints.G / sc[None, :], constraints.h,
+                                          constraints.E / sc[None, :], constraints.e)
+        ths, info = solve_shaped_normal(A, b / sc, cs, ridge=ridge)
+        if not info.success:
+            from ..errors import SimulationError
+
+            raise SimulationError(f"the shape-constrained least squares did not solve ({info.status})")
+        A2 = A.copy()
+        A2[np.diag_indices_from(A2)] += ridge
+        return ths / sc, np.linalg.pinv(A2) / sc[:, None] / sc[None, :]
     A[np.diag_indices_from(A)] += ridge
     try:
         c = sl.cho_factor(A)
@@ -243,14 +262,16 @@ def _residual_ss(g: _Grams, th: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(g.yy - 2.0 * g.b @ th + np.einsum("p,jpq,q->j", th, g.G, th))
 
 
-def _wls(g: _Grams, ridge: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Two-pass weighted LS (Gautier): theta, its standard deviations, sigma_j (N m)."""
+def _wls(g: _Grams, ridge: float, constraints: Any = None
+         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Two-pass weighted LS (Gautier): theta, its standard deviations, sigma_j (N m); the
+    first (weighting) pass is unconstrained, the second honours ``constraints``."""
     nj = g.b.shape[0]
     th0, _ = _solve_grams(g, ridge, np.ones(nj))
     sig = np.sqrt(np.clip(_residual_ss(g, th0), 0, None) / max(g.n, 1))
     sig = np.where(sig > 0, sig, 1.0)
     w = 1.0 / sig ** 2
-    th, inv = _solve_grams(g, ridge, w)
+    th, inv = _solve_grams(g, ridge, w, constraints)
     s2 = float(np.sum(w * _residual_ss(g, th))) / max(g.n * nj - th.size, 1)
     return th, np.sqrt(np.clip(np.diag(inv), 0, None) * s2), sig
 
@@ -278,6 +299,29 @@ def _make_friction(kind: str, runs: Sequence[RunRegressors], spec: FrictionSpec,
                                        position_harmonics=spec.position_harmonics if kind == "fsnn" else 0,
                                        name=f"{joint_names[j]}.v"))
     return out
+
+
+def friction_constraints(friction: Sequence[JointFriction], n_base: int, shape: str) -> Any:
+    """The shape constraints of every joint's FSNN friction on the whole ``theta``.
+
+    Each joint's velocity curve (FSNN neurons and the viscous column,
+    :meth:`JointFriction.curve_basis`) gets :func:`~fsnn_toolbox.model.shape.shape_constraints`
+    of ``shape`` on the basis domain; position terms stay free.
+    """
+    from ..model.shape import ShapeConstraints, shape_constraints
+
+    n = n_base + sum(fr.n_features for fr in friction)
+    Gs, hs, Es, es = [], [], [], []
+    k = n_base
+    for fr in friction:
+        cb = fr.curve_basis()
+        c = shape_constraints(cb, shape, n_linear=fr.n_features - cb.n_neurons).embed(n, k)
+        Gs.append(c.G)
+        hs.append(c.h)
+        Es.append(c.E)
+        es.append(c.e)
+        k += fr.n_features
+    return ShapeConstraints.from_arrays(np.vstack(Gs), np.concatenate(hs), np.vstack(Es), np.concatenate(es))
 
 
 def _folds(runs: Sequence[RunRegressors], k: int) -> list[NDArray[np.bool_]]:
@@ -321,25 +365,26 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
     many = len(spec.ridge) * len(harmonics) > 1
     table: list[dict[str, Any]] = []
     best: tuple[float, int, float] | None = None
-    chosen: tuple[int | None, float, list[JointFriction], _Grams] | None = None
+    chosen: tuple[int | None, float, list[JointFriction], _Grams, Any] | None = None
     for nh in harmonics:
         fr = _make_friction(kind, runs, spec, nh, joint_names)
         X, y, y_raw = _stack(runs, base, fr, filtered)
+        cons = friction_constraints(fr, len(base.index), spec.shape) if kind == "fsnn" and spec.shape else None
         g_all = _Grams.of(X, y)
         holds = [_Grams.of(X[m], y[m]) for m in folds] if many else []
         for rg in spec.ridge:
             scores = []
             for m, gh in zip(folds, holds):
-                th, _, _ = _wls(g_all - gh, rg)
+                th, _, _ = _wls(g_all - gh, rg, cons)
                 scores.append(float(np.nanmean(relative_error(X[m] @ th, y_raw[m]))))
             score = float(np.mean(scores)) if scores else math.nan
             table.append({"n_harmonics": nh, "ridge": rg, "folds": scores, "score": score if scores else None})
             key = (score if scores else 0.0, nh or 0, -rg)
             if best is None or key < best:
-                best, chosen = key, (nh, rg, fr, g_all)
+                best, chosen = key, (nh, rg, fr, g_all, cons)
     assert chosen is not None
-    nh_b, rg_b, fr_b, g_b = chosen
-    th, std, sig = _wls(g_b, rg_b)
+    nh_b, rg_b, fr_b, g_b, cons_b = chosen
+    th, std, sig = _wls(g_b, rg_b, cons_b)
     return FrictionFit(kind, fr_b, th, std, nh_b, rg_b, table, sig)
 
 

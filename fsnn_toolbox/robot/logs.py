@@ -97,8 +97,10 @@ def _read_table(path: Path, layout: LogLayout, need: Sequence[Any]) -> tuple[NDA
     except UnicodeDecodeError:
         raise DatasetError(f"{label}: not a UTF-8 text file") from None
     lines = text.splitlines()
-    numbers = [i + 1 for i, ln in enumerate(lines) if ln.strip()]
-    kept = [lines[i - 1] for i in numbers]
+    while lines and not lines[-1].strip():
+        lines.pop()  # blank lines at the end only; one inside is a short row (an error naming it)
+    numbers = list(range(1, len(lines) + 1))
+    kept = lines
     header: list[Any] = []
     if layout.header:
         if not kept:
@@ -107,7 +109,7 @@ def _read_table(path: Path, layout: LogLayout, need: Sequence[Any]) -> tuple[NDA
         numbers, kept = numbers[1:], kept[1:]
     if not kept:
         raise DatasetError(f"{label}: no data rows")
-    counts = [ln.count(layout.delimiter) + 1 for ln in kept]
+    counts = [ln.count(layout.delimiter) + 1 if ln.strip() else 0 for ln in kept]
     n_fields = len(header) if header else counts[0]
     n_ok = complete_rows(counts, n_fields, label=label, first_line=numbers[0])
     for c in need:

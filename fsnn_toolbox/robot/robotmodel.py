@@ -156,7 +156,8 @@ class RobotModel:
 
     def joint_compensator(self, joint: int | str, kind: str = "fsnn") -> Any:
         """One joint's friction as a fitted :class:`~fsnn_toolbox.model.FSNNRegressor` (inputs: the
-        joint velocity, then the velocity again as the viscous term), for the C exporter.
+        joint velocity, then the velocity again as the viscous term unless the friction was
+        fitted under a shape), for the C exporter.
 
         The regressor is fitted on 2001 points of the model's own curve with the same basis, so
         it reproduces the friction to rounding (checked; a mismatch over 1e-9 of the curve's
@@ -192,9 +193,11 @@ class RobotModel:
         est = FSNNRegressor(b.n_harmonics[0], domain=list(b.domain), base_frequency=list(b.base_frequency),
                             jump=[0] if b.jump else [], jump_kind=b.jump_kind,
                             stribeck_velocity=b.stribeck_velocity[0] if b.stribeck_velocity else None,
-                            n_linear=1, input_names=[f"{names[j]}_v", f"{names[j]}_v_viscous"])
-        est.fit(np.column_stack([v, v]), y)
-        err = float(np.max(np.abs(est.predict(np.column_stack([v, v])) - y)))
+                            n_linear=int(fr.viscous),
+                            input_names=[f"{names[j]}_v", *([f"{names[j]}_v_viscous"] if fr.viscous else [])])
+        X = np.column_stack([v, v]) if fr.viscous else v[:, None]
+        est.fit(X, y)
+        err = float(np.max(np.abs(est.predict(X) - y)))
         if err > 1e-9 * max(float(np.ptp(y)), 1.0):
             raise ParameterError(f"joint {names[j]}: the compensator differs from the curve by {err:.3g} N m")
         return est
@@ -231,7 +234,7 @@ class RobotModel:
                               "stribeck_velocity": self.friction_spec.stribeck_velocity,
                               "stick_velocity": self.friction_spec.stick_velocity,
                               "position_harmonics": self.friction_spec.position_harmonics,
-                              "folds": self.friction_spec.folds},
+                              "folds": self.friction_spec.folds, "shape": self.friction_spec.shape},
             "models": {k: {"theta": f.theta.tolist(), "std": f.std.tolist(), "n_harmonics": f.n_harmonics,
                            "ridge": f.ridge, "cv": f.cv, "joint_sigma": f.joint_sigma.tolist(),
                            "friction": [fr.to_dict() for fr in f.friction]} for k, f in self.fits.items()},
@@ -271,7 +274,8 @@ class RobotModel:
             fspec = FrictionSpec(model=fs["model"], n_harmonics=tuple(fs["n_harmonics"]),
                                  ridge=tuple(fs["ridge"]), jump=fs["jump"],
                                  stribeck_velocity=fs["stribeck_velocity"], stick_velocity=fs["stick_velocity"],
-                                 position_harmonics=fs["position_harmonics"], folds=fs["folds"])
+                                 position_harmonics=fs["position_harmonics"], folds=fs["folds"],
+                                 shape=fs.get("shape"))
             fits = {}
             for k, m in d["models"].items():
                 fr = [JointFriction.from_dict(x) for x in m["friction"]]

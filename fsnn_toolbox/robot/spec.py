@@ -87,6 +87,8 @@ class FrictionTable(Table):
     stick_velocity: Annotated[float, Field(description="a velocity >= 0, rad/s", ge=0)] = 0.01
     position_harmonics: Annotated[int, Field(description="an int in [0, 30]", ge=0, le=30)] = 0
     folds: Annotated[int, Field(description="an int in [2, 20]", ge=2, le=20)] = 4
+    shape: Annotated[str | None, Field(description="a shape spec such as 'physical,bias' "
+                                       "(fsnn_toolbox.model.shape.ShapeSpec.parse)")] = None
 
 
 class FitTable(Table):
@@ -178,6 +180,7 @@ class FrictionSpec:
     stick_velocity: float = 0.01
     position_harmonics: int = 0
     folds: int = 4
+    shape: str | None = None
 
 
 @dataclass(frozen=True)
@@ -310,9 +313,16 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
     if not rg or not all(math.isfinite(x) and x >= 0 for x in rg):
         raise ConfigError(f"{src}: friction.ridge must be a number >= 0 or a non-empty list of them, "
                           f"got {fr.ridge!r}")
+    if fr.shape is not None:
+        from ..model.shape import ShapeSpec
+
+        try:
+            ShapeSpec.parse(fr.shape)
+        except ValueError as exc:
+            raise ConfigError(f"{src}: friction.shape {fr.shape!r}: {exc}") from None
     friction = FrictionSpec(model=fr.model, n_harmonics=nh, ridge=rg, jump=fr.jump,
                             stribeck_velocity=fr.stribeck_velocity, stick_velocity=fr.stick_velocity,
-                            position_harmonics=fr.position_harmonics, folds=fr.folds)
+                            position_harmonics=fr.position_harmonics, folds=fr.folds, shape=fr.shape)
     ft = doc.fit or FitTable.model_validate({})
     if ft.physical:
         raise ConfigError(f"{src}: fit.physical = true (physically consistent parameters) is not "
