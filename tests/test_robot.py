@@ -273,11 +273,33 @@ def test_joint_compensator_export(linear_arm: tuple[Path, object], tmp_path: Pat
     assert rc == 2 and "no joint 'j9'" in err and err.count("\n") == 1
 
 
-def test_physical_variant_refused_not_ignored(tmp_path: Path, linear_arm: tuple[Path, object]) -> None:
-    d, _ = linear_arm
-    p = _spec(tmp_path, [(str(d / "a.csv"), 0.0)], extra="[fit]\nphysical = true")
-    with pytest.raises(ConfigError, match="fit.physical = true"):
-        load_robot_spec(p)
+def test_physical_variant(linear_arm: tuple[Path, object], tmp_path: Path) -> None:
+    """[fit] physical = true: every link's pseudo-inertia is positive semi-definite, the torque
+    prediction stays as good as the base-parameter fit, its base grouping reproduces the full
+    regressor on an unseen run, and the window simulation runs on Pinocchio's aba."""
+    from fsnn_toolbox.robot.idim import RunRegressors
+    from fsnn_toolbox.robot.physical import is_consistent
+    from fsnn_toolbox.robot.simulate import simulate_window
+
+    d, free = linear_arm
+    spec = load_robot_spec(_spec(tmp_path, [(str(d / "a.csv"), 0.0), (str(d / "b.csv"), 0.7)],
+                                 extra="[friction]\nn_harmonics = 2\nridge = 1e-6\nstick_velocity = 0.0\n"
+                                       "[fit]\nphysical = true"))
+    model = fit_robot(spec)
+    assert model.physical
+    for k in ("fsnn", "linear"):
+        assert is_consistent(model.fits[k].standard[:20])
+    log = model.read_log(d / "c.csv")
+    f = model.predict(log).figures()
+    g = free.predict(log).figures()  # type: ignore[attr-defined]
+    assert max(f["linear"]["rel_err_percent"]) < 1.5 * max(g["linear"]["rel_err_percent"]) + 0.5
+    rr = RunRegressors.build(model.arm, log)
+    full = rr.W @ model.fits["linear"].standard
+    basepart = rr.W[:, :, list(model.base.index)] @ model.fits["linear"].theta[:model.n_base]
+    np.testing.assert_allclose(basepart, full, atol=1e-6 * np.abs(full).max())
+    sim = simulate_window(model, log, 300, 50, kind="linear", substeps=5)
+    assert sim["method"] == "aba" and max(sim["rms_rad"]) < 1.5e-2
+    assert not is_consistent(np.array([1.0, 0, 0, 0, 0.1, 0, 0.1, 0, 0, 0.5]))  # Izz > Ixx + Iyy
 
 
 def test_simulation_window_tracks_a_known_arm(linear_arm: tuple[Path, object]) -> None:

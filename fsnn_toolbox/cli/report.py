@@ -40,7 +40,6 @@ def run(args: argparse.Namespace) -> int:
     from ..report import build_report
     from ._common import compile_notice, emit
 
-    compile_notice("model", "sim")
     t0 = time.perf_counter()
 
     def say(msg: str) -> None:
@@ -54,6 +53,7 @@ def run(args: argparse.Namespace) -> int:
     robot_doc = _robot_recipe(args.recipe)
     if robot_doc is not None:
         return _robot_report(args, robot_doc, formats, say)
+    compile_notice("model", "sim")
 
     from ..report import default_out_dir, load_recipe
     from ._guard import guard_outputs

@@ -180,6 +180,9 @@ class FrictionFit:
         Candidate, fold scores and mean score of the cross-validation.
     joint_sigma : ndarray
         Residual standard deviation per joint of the first pass (N m), the WLS weights.
+    standard : ndarray or None
+        With the physically consistent variant: the standard parameters of every link then
+        the rotor inertias (``beta`` is their grouping); None otherwise.
     """
 
     kind: str
@@ -190,6 +193,7 @@ class FrictionFit:
     ridge: float
     cv: list[dict[str, Any]] = field(default_factory=list)
     joint_sigma: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    standard: NDArray[np.float64] | None = None
 
     def split(self, n_base: int) -> tuple[NDArray[np.float64], list[NDArray[np.float64]]]:
         """``(beta, [w_j])``."""
@@ -399,3 +403,29 @@ def data_hash(logs: Sequence[RobotLog]) -> str:
 
 def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
+
+
+def make_physical(fit: FrictionFit, runs: Sequence[RunRegressors], base: BaseParameters, pi_nominal: NDArray[np.float64],
+                  *, filtered: bool = True) -> FrictionFit:
+    """The physically consistent variant of a solved fit (same friction features, same joint
+    weights): full standard parameters by :func:`fsnn_toolbox.robot.physical.fit_physical`,
+    then ``beta`` as their grouping, so prediction is unchanged in form.
+
+    The standard deviations stay those of the unconstrained base-parameter fit.
+    """
+    from .physical import fit_physical
+
+    p_full = runs[0].W.shape[2]
+    ident = BaseParameters(tuple(range(p_full)), tuple(f"c{i}" for i in range(p_full)), np.zeros((p_full, 0)), ())
+    X, y, _ = _stack(runs, ident, fit.friction, filtered)
+    g = _Grams.of(X, y)
+    w = 1.0 / fit.joint_sigma ** 2
+    G = np.einsum("j,jpq->pq", w, g.G)
+    b = np.einsum("j,jp->p", w, g.b)
+    nj = runs[0].log.q.shape[1]
+    th = fit_physical(G, b, pi_nominal, nj)
+    std_part = th[:p_full]
+    beta = std_part[list(base.index)] + base.grouping @ std_part[list(base.dependent)]
+    theta = np.concatenate([beta, th[p_full:]])
+    return FrictionFit(fit.kind, fit.friction, theta, fit.std, fit.n_harmonics, fit.ridge, fit.cv, fit.joint_sigma,
+                       std_part)

@@ -130,6 +130,11 @@ class RobotModel:
         return self.arm.joint_names
 
     @property
+    def physical(self) -> bool:
+        """Whether the fits hold physically consistent standard parameters."""
+        return all(f.standard is not None for f in self.fits.values())
+
+    @property
     def n_base(self) -> int:
         """Number of base parameters."""
         return len(self.base.index)
@@ -236,6 +241,7 @@ class RobotModel:
                               "position_harmonics": self.friction_spec.position_harmonics,
                               "folds": self.friction_spec.folds, "shape": self.friction_spec.shape},
             "models": {k: {"theta": f.theta.tolist(), "std": f.std.tolist(), "n_harmonics": f.n_harmonics,
+                           "standard": None if f.standard is None else f.standard.tolist(),
                            "ridge": f.ridge, "cv": f.cv, "joint_sigma": f.joint_sigma.tolist(),
                            "friction": [fr.to_dict() for fr in f.friction]} for k, f in self.fits.items()},
             "fit_runs": self.fit_runs, "data_sha256": self.data_sha256,
@@ -283,9 +289,13 @@ class RobotModel:
                 if theta.size != nb + sum(f.n_features for f in fr) or len(fr) != arm.n_joints:
                     raise ModelFileError(f"{label}: models.{k}: {theta.size} weights do not match its "
                                          "base parameters and friction bases")
+                std_p = m.get("standard")
+                if std_p is not None and len(std_p) != 11 * arm.n_joints:
+                    raise ModelFileError(f"{label}: models.{k}.standard must hold {11 * arm.n_joints} numbers")
                 fits[k] = FrictionFit(k, fr, theta, np.asarray(m["std"], dtype=np.float64), m["n_harmonics"],
                                       float(m["ridge"]), m.get("cv", []),
-                                      np.asarray(m.get("joint_sigma", []), dtype=np.float64))
+                                      np.asarray(m.get("joint_sigma", []), dtype=np.float64),
+                                      None if std_p is None else np.asarray(std_p, dtype=np.float64))
             if set(fits) != set(MODEL_KINDS):
                 raise ModelFileError(f"{label}: models must be {list(MODEL_KINDS)}, got {sorted(fits)}")
             return cls(name=str(d["name"]), arm=arm, drive_gains=tuple(float(g) for g in d["drive_gains"]),
@@ -353,6 +363,10 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> Rob
         with warnings.catch_warnings():
             fits[k] = fit_friction_model(k, runs, base, spec.friction, arm.joint_names,
                                          filtered=spec.filter_torque)
+        if spec.physical:
+            from .idim import make_physical
+
+            fits[k] = make_physical(fits[k], runs, base, arm.nominal_params(), filtered=spec.filter_torque)
     model = RobotModel(name=spec.name, arm=arm, drive_gains=spec.drive_gains, layout=spec.layout,
                        armature=spec.armature, base=base, fits=fits, friction_spec=spec.friction,
                        data_sha256=data_hash(logs), filter_torque=spec.filter_torque)

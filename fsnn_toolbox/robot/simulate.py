@@ -1,6 +1,9 @@
 """Validation by simulation: the identified arm driven by the logged torque over short windows.
 
-The base parameters are not a full set of link inertias, so the forward dynamics is built
+A physically consistent model (``[fit] physical = true``) is a rigid-body arm: its forward
+dynamics is Pinocchio's articulated-body algorithm (``aba``) on the identified link inertias
+and rotor inertias (the payload added to the flange's link), with the friction subtracted
+from the logged torque.  Otherwise the base parameters are not a full set of link inertias, so the forward dynamics is built
 from the identified inverse dynamics itself: ``T(q, q', q'') = W(q, q', q'') beta + payload +
 friction`` is affine in ``q''``, so ``M(q) = [T(q, q', e_k) - T(q, q', 0)]_k`` and
 ``q'' = M^-1 (tau_log - T(q, q', 0))``.  Semi-implicit Euler with ``substeps`` per log sample;
@@ -50,9 +53,26 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
     -------
     dict
         ``t`` (s), ``q`` (simulated, rad, shape (n_samples, n_joints)), ``q_log`` and
-        ``rms_rad`` (per joint).
+        ``rms_rad`` (per joint) and ``method`` (``"aba"`` or ``"regressor"``).
     """
     nj = log.q.shape[1]
+    fit = model.fits[kind]
+    aba = None
+    if fit.standard is not None:
+        from .arm import pinocchio
+
+        pin = pinocchio()
+        arm = model.arm
+        pi = fit.standard[:10 * nj] + arm.payload_params(log.payload_mass, log.payload_com)
+        pm = arm._model_with(pi, fit.standard[10 * nj:])
+        pd = pm.createData()
+        inv = np.empty_like(arm.order)
+        inv[arm.order] = np.arange(arm.order.size)
+        w_f = fit.split(model.n_base)[1]
+
+        def aba(q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
+            f = np.array([fr.features(v[j:j + 1], q[j:j + 1])[0] @ w_f[j] for j, fr in enumerate(fit.friction)])
+            return np.asarray(pin.aba(pm, pd, q[inv], v[inv], (tau - f)[inv]))[arm.order]
     stop = min(start + n_samples, log.n_samples)
     q = log.q[start].copy()
     v = log.v[start].copy()
@@ -64,6 +84,11 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
         for s in range(substeps):
             frac = s / substeps
             tau = log.tau[k] if k + 1 >= stop else (1 - frac) * log.tau[k] + frac * log.tau[k + 1]
+            if aba is not None:
+                acc = aba(q, v, tau)
+                v = v + dt * acc
+                q = q + dt * v
+                continue
             Q = np.repeat(q[None, :], nj + 1, axis=0)
             V = np.repeat(v[None, :], nj + 1, axis=0)
             A = np.vstack([np.zeros(nj), eye])
@@ -80,4 +105,5 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
             q = q + dt * v
     ql = log.q[start:stop]
     return {"t": log.t[start:stop], "q": out, "q_log": ql,
-            "rms_rad": np.sqrt(np.mean((out - ql) ** 2, axis=0)).tolist()}
+            "rms_rad": np.sqrt(np.mean((out - ql) ** 2, axis=0)).tolist(),
+            "method": "aba" if aba is not None else "regressor"}

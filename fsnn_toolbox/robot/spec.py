@@ -324,9 +324,6 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
                             stribeck_velocity=fr.stribeck_velocity, stick_velocity=fr.stick_velocity,
                             position_harmonics=fr.position_harmonics, folds=fr.folds, shape=fr.shape)
     ft = doc.fit or FitTable.model_validate({})
-    if ft.physical:
-        raise ConfigError(f"{src}: fit.physical = true (physically consistent parameters) is not "
-                          "available yet; the base-parameter least squares runs with fit.physical = false")
     runs = []
     for i, rt in enumerate(doc.run):
         p = base / rt.file if not Path(rt.file).is_absolute() else Path(rt.file)
