@@ -380,3 +380,15 @@ max_simulation_rms = 0.05
     rc, out, err = _cli(capsys, "report", str(tmp_path / "r.toml"), "--out", str(tmp_path / "o"),
                         "--format", "html")
     assert rc == 3 and "torque error" in err
+
+
+def test_cli_compare_simulate(linear_arm: tuple[Path, object], tmp_path: Path,
+                              capsys: pytest.CaptureFixture[str]) -> None:
+    d, model = linear_arm
+    model.save(tmp_path / "m.json")  # type: ignore[attr-defined]
+    rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--simulate", "2",
+                        "--window", "0.3", "--json")
+    assert rc == 0, err
+    sim = json.loads(out)["runs"][0]["simulation"]
+    assert sim["method"] == "regressor" and len(sim["starts"]) == 2
+    assert max(sim["linear"]["rms_rad"]) < 0.02

@@ -33,6 +33,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     c.add_argument("logs", type=input_path, nargs="+", metavar="LOG", help="runs of the same robot")
     c.add_argument("--payload", type=finite_float, default=0.0, metavar="KG",
                    help="payload mass at the flange during these runs (kg; default 0)")
+    c.add_argument("--simulate", type=int, default=0, metavar="N",
+                   help="also simulate N short windows per log from the logged state, driven by the logged "
+                        "torque (forward dynamics; Pinocchio's aba for a physically consistent model)")
+    c.add_argument("--window", type=finite_float, default=0.5, metavar="S", help="window length, s (default 0.5)")
     c.add_argument("-o", "--output", metavar="PRED.csv", help="CSV of the logged and predicted torques")
     c.add_argument("--plot", metavar="FIG.svg", help="per-joint torque curves of the first log (.svg/.png/.pdf)")
     c.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -103,6 +107,14 @@ def _compare(args: argparse.Namespace) -> int:
     model = load_robot_model(args.model)
     preds = [model.predict(model.read_log(p, payload_mass=args.payload)) for p in args.logs]
     runs = [p.to_dict() for p in preds]
+    if args.simulate:
+        from ..errors import ParameterError
+        from ..robot.simulate import simulate_windows
+
+        if args.simulate < 0 or not args.window > 0:
+            raise ParameterError("--simulate must be >= 0 windows and --window > 0 s")
+        for r, p in zip(runs, preds):
+            r["simulation"] = simulate_windows(model, p.log, args.simulate, args.window)
     if args.output:
         import pandas as pd
 
@@ -136,6 +148,12 @@ def _compare(args: argparse.Namespace) -> int:
             lines.append(f"  rel_err_percent linear  {_fmt_row(b['rel_err_percent'])}   mean {b['mean_rel_err_percent']:.2f}")
             lines.append(f"  rms N m         FSNN    {_fmt_row(r['rms'], '{:7.3f}')}")
             lines.append(f"  rms N m         linear  {_fmt_row(b['rms'], '{:7.3f}')}")
+            if "simulation" in r:
+                sm = r["simulation"]
+                lines.append(f"  simulated position rms rad over {len(sm['starts'])} windows of {sm['window_s']:g} s "
+                             f"({sm['method']}):")
+                lines.append(f"                  FSNN    {_fmt_row(sm['fsnn']['rms_rad'], '{:7.4f}')}")
+                lines.append(f"                  linear  {_fmt_row(sm['linear']['rms_rad'], '{:7.4f}')}")
         return "\n".join(lines)
 
     emit(args, payload, human)

@@ -22,7 +22,7 @@ from ..errors import SimulationError
 from .idim import RunRegressors, design_matrix
 from .logs import RobotLog
 
-__all__ = ["simulate_window"]
+__all__ = ["simulate_window", "simulate_windows"]
 
 
 def _torque(model: Any, kind: str, log: RobotLog, q: NDArray[np.float64], v: NDArray[np.float64],
@@ -107,3 +107,23 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
     return {"t": log.t[start:stop], "q": out, "q_log": ql,
             "rms_rad": np.sqrt(np.mean((out - ql) ** 2, axis=0)).tolist(),
             "method": "aba" if aba is not None else "regressor"}
+
+
+def simulate_windows(model: Any, log: RobotLog, n_windows: int, window: float, *, substeps: int = 5) -> dict[str, Any]:
+    """``n_windows`` windows of ``window`` seconds, evenly spread over the log, for both models.
+
+    Returns
+    -------
+    dict
+        ``window_s``, ``starts`` (sample indices), ``method`` and per model (``fsnn``,
+        ``linear``) ``rms_rad``: each joint's position RMS averaged over the windows.
+    """
+    n = max(2, int(round(window * log.fs)))
+    last = max(log.n_samples - n, 0)
+    starts = [int(round(x)) for x in np.linspace(0, last, n_windows)] if n_windows > 1 else [last // 2]
+    out: dict[str, Any] = {"window_s": n / log.fs, "starts": starts}
+    for kind in model.fits:
+        rms = [simulate_window(model, log, s0, n, kind=kind, substeps=substeps) for s0 in starts]
+        out["method"] = rms[0]["method"]
+        out[kind] = {"rms_rad": np.mean([r["rms_rad"] for r in rms], axis=0).tolist()}
+    return out
