@@ -20,6 +20,8 @@ FORMATS: dict[str, tuple[str, str, str]] = {
     "sweep": ("fsnn_toolbox.sweep.schema", "SweepSchema", "fsnn_toolbox sweep spec (TOML)"),
     "recipe": ("fsnn_toolbox.report.schema", "RecipeFile", "fsnn_toolbox study recipe (TOML)"),
     "model": ("fsnn_toolbox.model.schema", "ModelDocument", "fsnn_toolbox FSNN model file (JSON)"),
+    "robot": ("fsnn_toolbox.robot.spec", "RobotFile", "fsnn_toolbox robot spec (TOML)"),
+    "robot-recipe": ("fsnn_toolbox.report.robotreport", "RobotRecipeFile", "fsnn_toolbox robot recipe (TOML)"),
 }
 
 
