@@ -35,12 +35,14 @@ def prediction_figure(model: Any, pred: Any) -> Any:
     nj = len(pred.joint_names)
     fig, axes = plt.subplots(nj, 1, figsize=(8.0, 1.6 * nj + 0.6), sharex=True, squeeze=False)
     f = pred.figures()
-    t = pred.log.t - pred.log.t[0]
+    # at most 2500 points a line (a report's SVG stays small); the figures use every sample
+    k = np.arange(0, pred.log.n_samples, max(1, pred.log.n_samples // 2500))
+    t = pred.log.t[k] - pred.log.t[0]
     for j, ax in enumerate(axes[:, 0]):
-        ax.plot(t, pred.log.tau[:, j], color="0.55", lw=0.5, label="logged")
-        ax.plot(t, pred.tau["linear"][:, j], color="tab:green", lw=0.8,
+        ax.plot(t, pred.log.tau[k, j], color="0.55", lw=0.5, label="logged")
+        ax.plot(t, pred.tau["linear"][k, j], color="tab:green", lw=0.8,
                 label=f"linear {f['linear']['rel_err_percent'][j]:.1f} %")
-        ax.plot(t, pred.tau["fsnn"][:, j], color="tab:red", lw=0.8,
+        ax.plot(t, pred.tau["fsnn"][k, j], color="tab:red", lw=0.8,
                 label=f"FSNN {f['fsnn']['rel_err_percent'][j]:.1f} %")
         ax.set_ylabel(f"{pred.joint_names[j]}\nN m", fontsize=7)
         ax.legend(fontsize=6, loc="upper right", ncol=3)
@@ -83,9 +85,9 @@ def friction_figure(model: Any, logs: Any) -> Any:
             rs.append(lg.tau_filtered[:, j] - rigid[:, j])
         v = np.concatenate(vs)
         r = np.concatenate(rs)
-        k = np.linspace(0, v.size - 1, min(v.size, 4000)).astype(int)
+        k = np.linspace(0, v.size - 1, min(v.size, 1500)).astype(int)
         ax.plot(v[k], r[k], ".", ms=1.0, color="0.6", label="data")
-        grid = np.linspace(v.min(), v.max(), 801)
+        grid = np.linspace(v.min(), v.max(), 401)
         ax.plot(grid, model.friction_curve(j, grid, "linear"), color="tab:green", lw=1.0, label="linear")
         ax.plot(grid, model.friction_curve(j, grid, "fsnn"), color="tab:red", lw=1.0, label="FSNN")
         ax.set_title(model.joint_names[j], fontsize=8)
