@@ -21,17 +21,17 @@ This needs Pinocchio: ``pip install 'fsnn_toolbox[robot]'``.
 # per ampere) and the flange frame a payload hangs on.  To keep this page fast we fix the
 # harmonics and the ridge here; ``datasets/ur10e/ur10e.toml`` lets cross-validation on the
 # fit runs choose them (``fsnn robot fit``).
+import tomllib
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
 
-from fsnn_toolbox._parse import loads_toml
 from fsnn_toolbox.robot import fit_robot, robot_spec_from_dict
 
 ROOT = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "datasets" / "ur10e").is_dir())
 DATA = ROOT / "datasets" / "ur10e"
-doc = loads_toml((DATA / "ur10e.toml").read_text())
+doc = tomllib.loads((DATA / "ur10e.toml").read_text())
 doc["friction"].update(n_harmonics=3, ridge=1e-4)
 print({k: doc[k] for k in ("robot", "log")})
 spec = robot_spec_from_dict(doc, source=DATA / "ur10e.toml")
@@ -39,7 +39,9 @@ spec = robot_spec_from_dict(doc, source=DATA / "ur10e.toml")
 # %%
 # Fit on two runs
 # ---------------
-# The 12-harmonic identification run and the unloaded run of the load/unload pair.
+# The 12-harmonic identification run and the unloaded run of the load/unload pair.  Each
+# joint's FSNN curve is held dissipative and non-decreasing beyond 0.05 rad/s (the spec's
+# ``shape``), which makes the solve a QP.
 model = fit_robot(spec)
 print(f"{model.n_base} base parameters")
 for row in model.base_table()[:8]:
@@ -81,3 +83,5 @@ plt.show()
 #
 #     fsnn robot fit datasets/ur10e/ur10e.toml -o ur10e.json
 #     fsnn robot compare ur10e.json datasets/ur10e/ur-20_01_31-load.csv --payload 2.805 --json
+#     fsnn robot compare ur10e.json datasets/ur10e/ur-20_02_10-20sec_7harm.csv --simulate 3
+#     fsnn report reports/robots/ur10e.toml        # the HTML/PDF report with its per-joint verdict
