@@ -241,10 +241,20 @@ def test_bad_input_table(linear_arm: tuple[Path, object], tmp_path: Path, capsys
     t = _spec(tmp_path, run).read_text().replace("current = [6, 7]", "current = [6, 40]")
     (tmp_path / "col.toml").write_text(t)
     _bad(capsys, tmp_path / "col.toml", tmp_path, "no column 40")
-    _bad(capsys, _spec(tmp_path, [(str(d / "b.csv"), 0.7)], robot_extra=""), tmp_path,
-         "has a payload but robot.flange")
+    noflange = tmp_path / "noflange.urdf"
+    noflange.write_text(URDF.read_text().replace('"flange"', '"hand_link"'))
+    _bad(capsys, _spec(tmp_path, [(str(d / "b.csv"), 0.7)], robot_extra="", urdf=str(noflange)), tmp_path,
+         "a payload needs the flange frame it hangs on")
     _bad(capsys, _spec(tmp_path, [(str(d / "b.csv"), 0.7)], robot_extra='flange = "hand"'), tmp_path,
          "no frame 'hand'")
+
+
+def test_the_issue_spec_form_is_accepted(tmp_path: Path, linear_arm: tuple[Path, object]) -> None:
+    """The issue's spec (no flange key, a payload run) reads; the flange is found by name."""
+    d, _ = linear_arm
+    spec = load_robot_spec(_spec(tmp_path, [(str(d / "a.csv"), 0.0), (str(d / "b.csv"), 0.7)], robot_extra=""))
+    assert spec.flange is None and spec.runs[1].payload_mass == 0.7
+    assert Arm.from_urdf(spec.urdf).flange == "flange"
 
 
 def test_spec_errors_name_the_key(tmp_path: Path) -> None:

@@ -22,6 +22,9 @@ __all__ = ["Arm", "pinocchio", "INSTALL_HINT", "PARAM_NAMES"]
 
 INSTALL_HINT = "pip install 'fsnn_toolbox[robot]'"
 
+#: frame names taken as the flange when the spec names none (ROS-Industrial, common URDFs)
+FLANGE_NAMES = ("tool0", "flange", "ee_link", "tool", "end_effector")
+
 #: Pinocchio's order of a link's 10 standard parameters
 PARAM_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
@@ -47,7 +50,8 @@ class Arm:
     joints : sequence of str, optional
         Joint names in log order; by default the URDF's order of its moving joints.
     flange : str, optional
-        The frame a payload is attached to.
+        The frame a payload is attached to; by default the first of :data:`FLANGE_NAMES`
+        the URDF has (or none: then a payload is an error).
 
     Raises
     ------
@@ -84,6 +88,8 @@ class Arm:
             self.order = np.array([names.index(j) for j in joints], dtype=np.int64)
         else:
             self.order = np.arange(len(names), dtype=np.int64)
+        if flange is None:
+            flange = next((f for f in FLANGE_NAMES if model.existFrame(f)), None)
         self.flange = flange
         self._flange_id: int | None = None
         if flange is not None:
@@ -171,7 +177,8 @@ class Arm:
         if mass == 0:
             return out
         if self._flange_id is None:
-            raise ConfigError(f"{self.label}: a payload needs the flange frame it hangs on (robot.flange)")
+            raise ConfigError(f"{self.label}: a payload needs the flange frame it hangs on: the URDF has none "
+                              f"of {list(FLANGE_NAMES)}; name it with robot.flange")
         fr = self.model.frames[self._flange_id]
         inertia = pin.Inertia(float(mass), np.asarray(com, dtype=np.float64), np.zeros((3, 3)))
         j = int(fr.parentJoint) - 1

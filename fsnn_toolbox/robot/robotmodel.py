@@ -350,6 +350,8 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> Rob
         cross-validated choices.
     """
     arm = Arm.from_urdf(spec.urdf, joints=spec.joints, flange=spec.flange)
+    if any(r.payload_mass > 0 for r in spec.runs) and arm.flange is None:
+        arm.payload_params(1.0)  # raises the one message: the URDF has no flange frame for the payload
     if logs is None:
         logs = [read_robot_log(r.path, spec.layout, n_joints=arm.n_joints, drive_gains=spec.drive_gains,
                                payload_mass=r.payload_mass, payload_com=r.payload_com, label=r.label)

@@ -6,7 +6,7 @@
     name = "ur10e"
     urdf = "ur10e.urdf"                 # relative to the spec
     drive_gains = [10.0, 10.6956, 8.4566, 9.0029, 9.48, 10.1232]   # N m per A, URDF joint order
-    flange = "tool0"                    # the frame a payload is attached to
+    flange = "tool0"                    # the frame a payload hangs on (default: tool0, flange, ...)
     [log]
     format = "csv"
     header = false
@@ -334,9 +334,6 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
             if len(rt.payload_com) != 3:
                 raise ConfigError(f"{src}: run.{i}.payload_com must be 3 numbers (m, flange frame)")
             com = (float(rt.payload_com[0]), float(rt.payload_com[1]), float(rt.payload_com[2]))
-        if (rt.payload_mass > 0 or rt.payload_com is not None) and r.flange is None:
-            raise ConfigError(f"{src}: run.{i} has a payload but robot.flange (the URDF frame it is "
-                              "attached to) is not given")
         runs.append(RunSpec(path=p, label=rt.label or p.name, payload_mass=float(rt.payload_mass),
                             payload_com=com))
     return RobotSpec(name=r.name, urdf=urdf, joints=tuple(r.joints or ()),
