@@ -402,3 +402,15 @@ def test_cli_compare_simulate(linear_arm: tuple[Path, object], tmp_path: Path,
     sim = json.loads(out)["runs"][0]["simulation"]
     assert sim["method"] == "regressor" and len(sim["starts"]) == 2
     assert max(sim["linear"]["rms_rad"]) < 0.02
+
+
+def test_cli_compare_plot(linear_arm: tuple[Path, object], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    d, model = linear_arm
+    model.save(tmp_path / "m.json")  # type: ignore[attr-defined]
+    rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--plot",
+                        str(tmp_path / "f.svg"))
+    assert rc == 0, err
+    assert "<svg" in (tmp_path / "f.svg").read_text()[:2000] and "rel_err_percent FSNN" in out
+    rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--plot",
+                        str(tmp_path / "f.gif"))
+    assert rc == 2 and ".svg, .png or .pdf" in err and not (tmp_path / "f.gif").exists()
