@@ -70,8 +70,6 @@ class BaseParameters:
 
     def describe(self, i: int, *, tol: float = 1e-6, top: int = 4) -> str:
         """``beta_i`` as ``pi_a + k pi_b + ...`` (the largest ``top`` terms)."""
-        from .arm import PARAM_NAMES  # noqa: F401  (names come from the arm)
-
         terms = [self.names[i]]
         g = self.grouping[i]
         order = np.argsort(-np.abs(g))[:top]
@@ -399,10 +397,6 @@ def data_hash(logs: Sequence[RobotLog]) -> str:
         for a in (lg.t, lg.q, lg.tau):
             h.update(np.ascontiguousarray(a, dtype="<f8").tobytes())
     return h.hexdigest()
-
-
-def _finite(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
 
 
 def make_physical(fit: FrictionFit, runs: Sequence[RunRegressors], base: BaseParameters, pi_nominal: NDArray[np.float64],

@@ -11,9 +11,7 @@ classic IDIM baseline).
 from __future__ import annotations
 
 import json
-import math
 import os
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -362,9 +360,7 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> Rob
     fits = {}
     kinds = ("fsnn", "linear")
     for k in kinds:
-        with warnings.catch_warnings():
-            fits[k] = fit_friction_model(k, runs, base, spec.friction, arm.joint_names,
-                                         filtered=spec.filter_torque)
+        fits[k] = fit_friction_model(k, runs, base, spec.friction, arm.joint_names, filtered=spec.filter_torque)
         if spec.physical:
             from .idim import make_physical
 
@@ -379,7 +375,3 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> Rob
                                "rel_err_percent": f["fsnn"]["rel_err_percent"],
                                "baseline_rel_err_percent": f["linear"]["rel_err_percent"]})
     return model
-
-
-def _nan_none(x: float) -> float | None:
-    return x if math.isfinite(x) else None
