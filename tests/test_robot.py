@@ -414,3 +414,17 @@ def test_cli_compare_plot(linear_arm: tuple[Path, object], tmp_path: Path, capsy
     rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--plot",
                         str(tmp_path / "f.gif"))
     assert rc == 2 and ".svg, .png or .pdf" in err and not (tmp_path / "f.gif").exists()
+
+
+def test_a_joint_that_never_moves_in_the_fit(tmp_path: Path) -> None:
+    """Fitting on a run where joint 2 stands still works (its friction stays unidentified,
+    not an error) and still predicts joint 1."""
+    _write_run(tmp_path / "m.csv", 31, n=1500)
+    rows = [r.split(",") for r in (tmp_path / "m.csv").read_text().splitlines()]
+    for r in rows:
+        r[2], r[4] = "0.3", "0.0"  # q2 fixed, its logged velocity 0; its current as it was
+    (tmp_path / "still.csv").write_text("\n".join(",".join(r) for r in rows) + "\n")
+    model = fit_robot(load_robot_spec(_spec(tmp_path, [("still.csv", 0.0)],
+                                            extra="[friction]\nn_harmonics = 2\nridge = 1e-6")))
+    f = model.predict(model.read_log(tmp_path / "still.csv")).figures()
+    assert np.isfinite(f["fsnn"]["rel_err_percent"]).all()

@@ -85,7 +85,10 @@ class JointFriction:
             kw = {"jump": [0], "jump_kind": jump}
             if jump == "stribeck":
                 kw["stribeck_velocity"] = [stribeck_velocity]
-        basis = FourierBasis.from_data(vv[:, None], n_harmonics, input_names=[name], **kw)
+        # a joint that never left its stick band in the fit runs has no velocity range: a unit
+        # domain keeps its columns (all but the bias zero there, so its weights stay at the ridge's 0)
+        dom = None if np.ptp(vv) > 0 else [(-1.0, 1.0)]
+        basis = FourierBasis.from_data(vv[:, None], n_harmonics, input_names=[name], domain=dom, **kw)
         return cls("fsnn", float(stick_velocity), basis, int(position_harmonics), bool(viscous))
 
     def _dead(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
