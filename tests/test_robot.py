@@ -34,14 +34,15 @@ def _friction(v: np.ndarray, j: int, kind: str) -> np.ndarray:
 
 
 def _write_run(path: Path, seed: int, *, kind: str = "linear", payload: float = 0.0, n: int = 3000,
-               cut_last: bool = False) -> None:
+               cut_last: bool = False, payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
     """A jittered headerless log: t, q1, q2, v1, v2, current1, current2."""
     rng = np.random.default_rng(seed)
     model = pin.buildModelFromUrdf(str(URDF))
     if payload:
         fid = model.getFrameId("flange")
         fr = model.frames[fid]
-        model.appendBodyToJoint(fr.parentJoint, pin.Inertia(payload, np.zeros(3), np.zeros((3, 3))), fr.placement)
+        model.appendBodyToJoint(fr.parentJoint, pin.Inertia(payload, np.array(payload_com), np.zeros((3, 3))),
+                                fr.placement)
     data = model.createData()
     t = 0.01 * np.arange(n) + rng.uniform(-0.002, 0.002, n)
     t[0] = 0.0
@@ -428,3 +429,29 @@ def test_a_joint_that_never_moves_in_the_fit(tmp_path: Path) -> None:
                                             extra="[friction]\nn_harmonics = 2\nridge = 1e-6")))
     f = model.predict(model.read_log(tmp_path / "still.csv")).figures()
     assert np.isfinite(f["fsnn"]["rel_err_percent"]).all()
+
+
+def test_identified_payload_centre(tmp_path: Path) -> None:
+    """A payload whose centre is 12 cm off the flange: taken as a point mass at the flange it
+    leaves a torque error on an unseen loaded run; identified ([fit] payload = "identify") its
+    first moment comes out near the truth (1.2 kg x (0.12, 0, 0.05) m) and the error halves."""
+    com = (0.12, 0.0, 0.05)
+    _write_run(tmp_path / "u.csv", 41)
+    _write_run(tmp_path / "l.csv", 42, payload=1.2, payload_com=com)
+    _write_run(tmp_path / "v.csv", 43, payload=1.2, payload_com=com)
+    runs = [("u.csv", 0.0), ("l.csv", 1.2)]
+    base = "[friction]\nn_harmonics = 2\nridge = 1e-8\nstick_velocity = 0.0\n"
+    known = fit_robot(load_robot_spec(_spec(tmp_path, runs, extra=base)))
+    ident = fit_robot(load_robot_spec(_spec(tmp_path, runs, extra=base + '[fit]\npayload = "identify"')))
+    mc = ident.fits["linear"].payload_moment(1.2)
+    assert mc is not None
+    # the arm is planar about y: the first moment along y is not seen; the payload's own
+    # inertia about the flange (1.2 kg x |c|^2 = 0.02 kg m^2) is not modelled and biases the rest
+    np.testing.assert_allclose(mc[[0, 2]], [1.2 * com[0], 1.2 * com[2]], rtol=0.25)
+    ek = known.predict(known.read_log(tmp_path / "v.csv", payload_mass=1.2)).figures()
+    ei = ident.predict(ident.read_log(tmp_path / "v.csv", payload_mass=1.2)).figures()
+    assert max(ei["linear"]["rel_err_percent"]) < 0.5 * max(ek["linear"]["rel_err_percent"])
+    p = tmp_path / "m.json"
+    ident.save(p)
+    back = load_robot_model(p)
+    assert back.fits["fsnn"].payload_masses == (1.2,)

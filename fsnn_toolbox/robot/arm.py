@@ -185,6 +185,27 @@ class Arm:
         out[10 * j:10 * j + 10] = fr.placement.act(inertia).toDynamicParameters()
         return out
 
+    def payload_moment_columns(self) -> NDArray[np.float64]:
+        """``(10 n, 3)``: the standard parameters added per unit of the payload's first moment
+        ``m c`` (kg m, flange frame) — the columns of an identified payload centre.
+
+        The spatial-inertia transform is linear in the 10 parameters, so each column is the
+        difference of two transformed inertias that differ in one first moment.
+        """
+        pin = pinocchio()
+        out = np.zeros((10 * len(self.link_names), 3))
+        if self._flange_id is None:
+            return out
+        fr = self.model.frames[self._flange_id]
+        j = int(fr.parentJoint) - 1
+        ref = np.array([1.0, 0, 0, 0, 1.0, 0, 1.0, 0, 0, 1.0])
+        base = fr.placement.act(pin.Inertia.FromDynamicParameters(ref)).toDynamicParameters()
+        for k in range(3):
+            e = ref.copy()
+            e[1 + k] = 1.0
+            out[10 * j:10 * j + 10, k] = fr.placement.act(pin.Inertia.FromDynamicParameters(e)).toDynamicParameters() - base
+        return out
+
     def forward_dynamics(self, pi: NDArray[np.float64], armature: NDArray[np.float64], q: NDArray[np.float64],
                          v: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
         """Joint acceleration by Pinocchio's ``aba`` for standard parameters ``pi``.

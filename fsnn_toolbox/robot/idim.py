@@ -128,21 +128,26 @@ class RunRegressors:
     log: RobotLog
     W: NDArray[np.float64]          # (n, nj, 10 nj + nj)
     payload: NDArray[np.float64]    # (n, nj)
+    P: NDArray[np.float64] | None = None   # (n, nj, 3): per unit first moment of the payload
 
     @classmethod
     def build(cls, arm: Arm, log: RobotLog, *, armature: bool = True) -> RunRegressors:
         """Regressor of ``log`` on ``arm`` (payload from the log's mass and centre)."""
         Y = arm.regressor(log.q, log.v, log.a)
         pl = Y @ arm.payload_params(log.payload_mass, log.payload_com)
+        P = Y @ arm.payload_moment_columns() if log.payload_mass > 0 else None
         n, nj = log.q.shape
         A = np.zeros((n, nj, nj))
         if armature:
             A[:, np.arange(nj), np.arange(nj)] = log.a
-        return cls(log, np.concatenate([Y, A], axis=2), pl)
+        return cls(log, np.concatenate([Y, A], axis=2), pl, P)
 
 
-def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[JointFriction]) -> NDArray[np.float64]:
-    """``(n, nj, n_base + sum n_features)``: base columns, then each joint's friction block."""
+def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[JointFriction],
+                  payloads: Sequence[float] = ()) -> NDArray[np.float64]:
+    """``(n, nj, n_base + sum n_features + 3 len(payloads))``: base columns, each joint's
+    friction block, then the first moment ``m c`` (3 columns) of each identified payload
+    (by its mass; zero on runs with another payload)."""
     log = rr.log
     n, nj = log.q.shape
     blocks = [rr.W[:, :, list(base.index)]]
@@ -151,6 +156,8 @@ def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[Jo
         B = np.zeros((n, nj, F.shape[1]))
         B[:, j, :] = F
         blocks.append(B)
+    for m in payloads:
+        blocks.append(rr.P if rr.P is not None and log.payload_mass == m else np.zeros((n, nj, 3)))
     return np.concatenate(blocks, axis=2)
 
 
@@ -181,6 +188,9 @@ class FrictionFit:
     standard : ndarray or None
         With the physically consistent variant: the standard parameters of every link then
         the rotor inertias (``beta`` is their grouping); None otherwise.
+    payload_masses : tuple of float
+        Payloads (kg) whose first moment ``m c`` (kg m, flange frame, beyond the given centre)
+        is identified: the last ``3 len(payload_masses)`` entries of ``theta``.
     """
 
     kind: str
@@ -192,6 +202,14 @@ class FrictionFit:
     cv: list[dict[str, Any]] = field(default_factory=list)
     joint_sigma: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     standard: NDArray[np.float64] | None = None
+    payload_masses: tuple[float, ...] = ()
+
+    def payload_moment(self, mass: float) -> NDArray[np.float64] | None:
+        """The identified first moment (kg m) of the payload of ``mass`` kg, or None."""
+        if mass not in self.payload_masses:
+            return None
+        k = self.theta.size - 3 * len(self.payload_masses) + 3 * self.payload_masses.index(mass)
+        return self.theta[k:k + 3]
 
     def split(self, n_base: int) -> tuple[NDArray[np.float64], list[NDArray[np.float64]]]:
         """``(beta, [w_j])``."""
@@ -279,9 +297,10 @@ def _wls(g: _Grams, ridge: float, constraints: Any = None
 
 
 def _stack(runs: Sequence[RunRegressors], base: BaseParameters, friction: Sequence[JointFriction],
-           filtered: bool) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Design matrix and fit / scoring torques (payload removed) of all runs, stacked."""
-    X = np.concatenate([design_matrix(rr, base, friction) for rr in runs])
+           filtered: bool, payloads: Sequence[float] = ()
+           ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Design matrix and fit / scoring torques (known payload removed) of all runs, stacked."""
+    X = np.concatenate([design_matrix(rr, base, friction, payloads) for rr in runs])
     y = np.concatenate([(rr.log.tau_filtered if filtered else rr.log.tau) - rr.payload for rr in runs])
     y_raw = np.concatenate([rr.log.tau - rr.payload for rr in runs])
     return X, y, y_raw
@@ -303,7 +322,7 @@ def _make_friction(kind: str, runs: Sequence[RunRegressors], spec: FrictionSpec,
     return out
 
 
-def friction_constraints(friction: Sequence[JointFriction], n_base: int, shape: str) -> Any:
+def friction_constraints(friction: Sequence[JointFriction], n_base: int, shape: str, n_extra: int = 0) -> Any:
     """The shape constraints of every joint's FSNN friction on the whole ``theta``.
 
     Each joint's velocity curve (FSNN neurons and the viscous column,
@@ -312,7 +331,7 @@ def friction_constraints(friction: Sequence[JointFriction], n_base: int, shape: 
     """
     from ..model.shape import ShapeConstraints, shape_constraints
 
-    n = n_base + sum(fr.n_features for fr in friction)
+    n = n_base + sum(fr.n_features for fr in friction) + n_extra
     Gs, hs, Es, es = [], [], [], []
     k = n_base
     for fr in friction:
@@ -341,7 +360,8 @@ def _folds(runs: Sequence[RunRegressors], k: int) -> list[NDArray[np.bool_]]:
 
 
 def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParameters, spec: FrictionSpec,
-                       joint_names: Sequence[str], *, filtered: bool = True) -> FrictionFit:
+                       joint_names: Sequence[str], *, filtered: bool = True,
+                       payloads: Sequence[float] = ()) -> FrictionFit:
     """Choose harmonics and ridge by blocked CV on ``runs``, then solve on all of them.
 
     Parameters
@@ -355,6 +375,8 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
     joint_names : sequence of str
     filtered : bool
         Fit on the low-passed torque (scores are always on the logged torque).
+    payloads : sequence of float
+        Payload masses whose first moment is identified (see :func:`design_matrix`).
 
     Returns
     -------
@@ -370,8 +392,9 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
     chosen: tuple[int | None, float, list[JointFriction], _Grams, Any] | None = None
     for nh in harmonics:
         fr = _make_friction(kind, runs, spec, nh, joint_names)
-        X, y, y_raw = _stack(runs, base, fr, filtered)
-        cons = friction_constraints(fr, len(base.index), spec.shape) if kind == "fsnn" and spec.shape else None
+        X, y, y_raw = _stack(runs, base, fr, filtered, payloads)
+        cons = (friction_constraints(fr, len(base.index), spec.shape, 3 * len(payloads))
+                if kind == "fsnn" and spec.shape else None)
         g_all = _Grams.of(X, y)
         holds = [_Grams.of(X[m], y[m]) for m in folds] if many else []
         for rg in spec.ridge:
@@ -387,7 +410,7 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
     assert chosen is not None
     nh_b, rg_b, fr_b, g_b, cons_b = chosen
     th, std, sig = _wls(g_b, rg_b, cons_b)
-    return FrictionFit(kind, fr_b, th, std, nh_b, rg_b, table, sig)
+    return FrictionFit(kind, fr_b, th, std, nh_b, rg_b, table, sig, None, tuple(payloads))
 
 
 def data_hash(logs: Sequence[RobotLog]) -> str:
@@ -411,7 +434,7 @@ def make_physical(fit: FrictionFit, runs: Sequence[RunRegressors], base: BasePar
 
     p_full = runs[0].W.shape[2]
     ident = BaseParameters(tuple(range(p_full)), tuple(f"c{i}" for i in range(p_full)), np.zeros((p_full, 0)), ())
-    X, y, _ = _stack(runs, ident, fit.friction, filtered)
+    X, y, _ = _stack(runs, ident, fit.friction, filtered, fit.payload_masses)
     g = _Grams.of(X, y)
     w = 1.0 / fit.joint_sigma ** 2
     G = np.einsum("j,jpq->pq", w, g.G)
@@ -422,4 +445,4 @@ def make_physical(fit: FrictionFit, runs: Sequence[RunRegressors], base: BasePar
     beta = std_part[list(base.index)] + base.grouping @ std_part[list(base.dependent)]
     theta = np.concatenate([beta, th[p_full:]])
     return FrictionFit(fit.kind, fit.friction, theta, fit.std, fit.n_harmonics, fit.ridge, fit.cv, fit.joint_sigma,
-                       std_part)
+                       std_part, fit.payload_masses)

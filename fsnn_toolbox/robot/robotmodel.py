@@ -216,7 +216,7 @@ class RobotModel:
         rr = RunRegressors.build(self.arm, log, armature=self.armature)
         tau = {}
         for k, fit in self.fits.items():
-            X = design_matrix(rr, self.base, fit.friction)
+            X = design_matrix(rr, self.base, fit.friction, fit.payload_masses)
             tau[k] = X @ fit.theta + rr.payload
         return RobotPrediction(log, tau, self.joint_names)
 
@@ -240,6 +240,7 @@ class RobotModel:
                               "folds": self.friction_spec.folds, "shape": self.friction_spec.shape},
             "models": {k: {"theta": f.theta.tolist(), "std": f.std.tolist(), "n_harmonics": f.n_harmonics,
                            "standard": None if f.standard is None else f.standard.tolist(),
+                           "payload_masses": list(f.payload_masses),
                            "ridge": f.ridge, "cv": f.cv, "joint_sigma": f.joint_sigma.tolist(),
                            "friction": [fr.to_dict() for fr in f.friction]} for k, f in self.fits.items()},
             "fit_runs": self.fit_runs, "data_sha256": self.data_sha256,
@@ -284,7 +285,8 @@ class RobotModel:
             for k, m in d["models"].items():
                 fr = [JointFriction.from_dict(x) for x in m["friction"]]
                 theta = np.asarray(m["theta"], dtype=np.float64)
-                if theta.size != nb + sum(f.n_features for f in fr) or len(fr) != arm.n_joints:
+                pm = tuple(float(x) for x in m.get("payload_masses", []))
+                if theta.size != nb + sum(f.n_features for f in fr) + 3 * len(pm) or len(fr) != arm.n_joints:
                     raise ModelFileError(f"{label}: models.{k}: {theta.size} weights do not match its "
                                          "base parameters and friction bases")
                 std_p = m.get("standard")
@@ -293,7 +295,7 @@ class RobotModel:
                 fits[k] = FrictionFit(k, fr, theta, np.asarray(m["std"], dtype=np.float64), m["n_harmonics"],
                                       float(m["ridge"]), m.get("cv", []),
                                       np.asarray(m.get("joint_sigma", []), dtype=np.float64),
-                                      None if std_p is None else np.asarray(std_p, dtype=np.float64))
+                                      None if std_p is None else np.asarray(std_p, dtype=np.float64), pm)
             if set(fits) != set(MODEL_KINDS):
                 raise ModelFileError(f"{label}: models must be {list(MODEL_KINDS)}, got {sorted(fits)}")
             return cls(name=str(d["name"]), arm=arm, drive_gains=tuple(float(g) for g in d["drive_gains"]),
@@ -359,8 +361,10 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> Rob
     base = base_parameters(np.concatenate([rr.W.reshape(-1, rr.W.shape[2]) for rr in runs]), names)
     fits = {}
     kinds = ("fsnn", "linear")
+    payloads = sorted({r.payload_mass for r in logs if r.payload_mass > 0}) if spec.payload == "identify" else []
     for k in kinds:
-        fits[k] = fit_friction_model(k, runs, base, spec.friction, arm.joint_names, filtered=spec.filter_torque)
+        fits[k] = fit_friction_model(k, runs, base, spec.friction, arm.joint_names, filtered=spec.filter_torque,
+                                     payloads=payloads)
         if spec.physical:
             from .idim import make_physical
 

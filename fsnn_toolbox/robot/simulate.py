@@ -32,7 +32,7 @@ def _torque(model: Any, kind: str, log: RobotLog, q: NDArray[np.float64], v: NDA
                    log.payload_com)
     rr = RunRegressors.build(model.arm, sub, armature=model.armature)
     fit = model.fits[kind]
-    return np.asarray(design_matrix(rr, model.base, fit.friction) @ fit.theta + rr.payload)
+    return np.asarray(design_matrix(rr, model.base, fit.friction, fit.payload_masses) @ fit.theta + rr.payload)
 
 
 def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, kind: str = "fsnn",
@@ -64,6 +64,9 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
         pin = pinocchio()
         arm = model.arm
         pi = fit.standard[:10 * nj] + arm.payload_params(log.payload_mass, log.payload_com)
+        mc = fit.payload_moment(log.payload_mass)
+        if mc is not None:
+            pi = pi + arm.payload_moment_columns() @ mc
         pm = arm._model_with(pi, fit.standard[10 * nj:])
         pd = pm.createData()
         inv = np.empty_like(arm.order)

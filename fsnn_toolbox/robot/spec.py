@@ -93,6 +93,7 @@ class FrictionTable(Table):
 
 class FitTable(Table):
     physical: Annotated[bool, Field(description="true or false")] = False
+    payload: Annotated[str, OneOf(("known", "identify")), Field(description="'known' or 'identify'")] = "known"
     filter_torque: Annotated[bool, Field(description="true or false")] = True
 
 
@@ -205,6 +206,9 @@ class RobotSpec:
         Physically consistent rigid-body parameters (constrained least squares).
     filter_torque : bool
         Fit on the torque low-passed by the same zero-phase filter as the position.
+    payload : {"known", "identify"}
+        ``known``: each run's payload is the point mass at ``payload_com``; ``identify``: its
+        first moment ``m c`` is identified too (3 weights per distinct payload mass).
     runs : tuple of RunSpec
     source : str
         The spec file.
@@ -222,6 +226,7 @@ class RobotSpec:
     filter_torque: bool
     runs: tuple[RunSpec, ...]
     source: str = field(default="robot.toml")
+    payload: str = "known"
 
 
 class _Dialect(Dialect):
@@ -339,7 +344,8 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
     return RobotSpec(name=r.name, urdf=urdf, joints=tuple(r.joints or ()),
                      drive_gains=tuple(float(g) for g in (r.drive_gains or ())), flange=r.flange,
                      armature=r.armature, layout=layout, friction=friction, physical=ft.physical,
-                     filter_torque=ft.filter_torque, runs=tuple(runs), source=src)
+                     filter_torque=ft.filter_torque, runs=tuple(runs), source=src,
+                     payload=ft.payload)
 
 
 def load_robot_spec(path: str | os.PathLike[str]) -> RobotSpec:
