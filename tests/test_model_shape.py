@@ -189,3 +189,27 @@ def test_shape_needs_one_input():
     X = RNG.uniform(-1, 1, (200, 2))
     with pytest.raises(ParameterError, match="one-input"):
         FSNNRegressor(2, shape="dissipative").fit(X, X[:, 0])
+
+
+def test_recipe_fit_keys(tmp_path):
+    from fsnn_toolbox.errors import ConfigError
+    from fsnn_toolbox.report import load_recipe
+
+    log = tmp_path / "log.csv"
+    log.write_text("t,v,f\n0,0.1,1\n0.01,0.2,1\n0.02,-0.1,-1\n0.03,-0.2,-1\n", encoding="utf-8")
+    (tmp_path / "other.csv").write_text(log.read_text(), encoding="utf-8")
+    base = ('[report]\nname = "t"\ntitle = "T"\n[data]\npath = "log.csv"\ntime = "t"\n[fit]\ntarget = "f"\n'
+            'inputs = ["v"]\n{extra}[checks]\ninertia = 0.003164\nkv = 2.0\nlam = 15.0\n')
+    p = tmp_path / "r.toml"
+    p.write_text(base.format(extra='shape = "physical,stick-band=0.01"\nsmoothness = 0.001\n'
+                             'select = { ridge = "0,0.1", harmonics = "2..4" }\nvalidation_logs = ["other.csv"]\n'),
+                 encoding="utf-8")
+    f = load_recipe(p).fit
+    assert f.shape == ShapeSpec(dissipative=True, monotone_from=0.0, stick_band=0.01)
+    assert f.smoothness == 0.001 and f.select == {"ridge": [0.0, 0.1], "harmonics": [2, 3, 4]}
+    assert [x.name for x in f.validation_logs] == ["other.csv"]
+    for extra, msg in (('shape = "sticky"\n', "shape"), ('select = { colour = "1" }\n', "select"),
+                       ('validation_logs = ["missing.csv"]\n', "no such file")):
+        p.write_text(base.format(extra=extra), encoding="utf-8")
+        with pytest.raises(ConfigError, match=msg):
+            load_recipe(p)

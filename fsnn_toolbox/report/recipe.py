@@ -138,6 +138,15 @@ class FitSpec:
         Seed of the delta rule's shuffling.
     baselines : list of str
         Parametric friction models fitted to the same ``(velocity, friction)`` pairs.
+    shape : ShapeSpec or None
+        Shape constraints of the friction curve (:mod:`fsnn_toolbox.model.shape`).
+    smoothness : float
+        Curvature penalty of least squares.
+    select : dict
+        Hyperparameter candidates chosen by blocked cross-validation on the estimation part
+        (:func:`fsnn_toolbox.ident.select_hyperparameters`; name -> values).
+    validation_logs : list of Path
+        Other logs the fitted model is scored on (one-step and simulation error).
     """
 
     target: str
@@ -157,6 +166,10 @@ class FitSpec:
     delta_epochs: int = 20
     random_state: int = 0
     baselines: list[str] = field(default_factory=lambda: ["coulomb", "viscous", "stribeck"])
+    shape: Any = None
+    smoothness: float = 0.0
+    select: dict[str, list[Any]] = field(default_factory=dict)
+    validation_logs: list[Path] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -452,6 +465,32 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
     fit_kw["jump"] = _names(dia, "fit", "jump", fv.jump or [], tuple(fv.inputs))
     fit_kw["baselines"] = _names(dia, "fit", "baselines", ["coulomb", "viscous", "stribeck"]
                                  if fv.baselines is None else fv.baselines, BASELINE_MODELS)
+    if fv.shape is not None:
+        from ..errors import ParameterError
+        from ..model.shape import ShapeSpec
+
+        if len(fv.inputs) != 1:
+            raise ConfigError(dia.bad("fit", "shape", "given with one input (the velocity)", fv.shape))
+        try:
+            fit_kw["shape"] = ShapeSpec.coerce(fv.shape)
+        except ParameterError as exc:
+            raise ConfigError(f"{src}: [fit].shape: {exc}") from None
+    if fv.select is not None:
+        from ..errors import ParameterError
+        from ..ident.select import parse_select
+
+        try:
+            fit_kw["select"] = parse_select([f"{k}={v}" for k, v in fv.select.items()])
+        except ParameterError as exc:
+            raise ConfigError(f"{src}: [fit].select: {exc}") from None
+    if fv.validation_logs is not None:
+        vals = []
+        for v in fv.validation_logs:
+            vp = (base / v) if not Path(v).is_absolute() else Path(v)
+            if not vp.is_file():
+                raise ConfigError(f"{src}: [fit].validation_logs {v!r}: no such file ({vp})")
+            vals.append(vp)
+        fit_kw["validation_logs"] = vals
     fit = FitSpec(**fit_kw, random_state=seed)
     if fit.exclude_transitions is not None and data.time is None:
         raise ConfigError(f"{src}: [fit].exclude_transitions needs [data].time (the time column)")

@@ -85,6 +85,14 @@ class FitTable(Table):
                                                  description="a finite number > 0 and <= 1")
     delta_epochs: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")
     baselines: ColumnNames = None
+    shape: Annotated[str | dict[str, Any] | None, Field(
+        description='a shape string ("physical", "dissipative,monotone-from=0.02") or a table of '
+                    'ShapeSpec keys')] = None
+    smoothness: NonNeg = None
+    select: Annotated[dict[str, str] | None, Field(
+        description='a table of name = "values" (harmonics = "3..12", ridge = "0,0.1,1")')] = None
+    validation_logs: Annotated[list[Annotated[str, Field(min_length=1)]] | None, Field(
+        description="a list of other logs (paths relative to the recipe) to score the fit on")] = None
 
 
 class ChecksTable(Table):

@@ -108,6 +108,11 @@ class FitPart:
     log_path : str
         The log the fit read (a temporary file for a simulated scenario: valid only while
         the study runs).
+    selection : SelectResult or None
+        The cross-validated choice of ``[fit].select``.
+    validation_logs : list of dict or None
+        Scores on the logs of ``[fit].validation_logs`` (see
+        :func:`fsnn_toolbox.ident.validate_on_logs`).
     """
 
     result: Any
@@ -132,6 +137,8 @@ class FitPart:
     target_name: str = ""
     axis: str | None = None
     log_path: str = ""
+    selection: Any = None
+    validation_logs: list[dict[str, Any]] | None = None
 
 
 @short_repr("label", "kind", "n_neurons")
@@ -252,6 +259,8 @@ class Study:
             "verdict": self.verdict,
             "checks": [r.to_dict() for r in self.verdict_rows],
             "fit": self.fit.result.to_dict() | {"loss_history": None},
+            "selection": self.fit.selection.to_dict() if self.fit.selection is not None else None,
+            "validation_logs": self.fit.validation_logs,
             "axis": self.fit.axis,
             "units": {k: (None if v == UNKNOWN_UNIT else v) for k, v in self.units.items()},
             "resid": self.ident.resid.to_dict() if self.ident and self.ident.resid else None,
@@ -354,9 +363,37 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
         form=f.form, jump=f.jump, jump_kind=f.jump_kind, ridge=f.ridge,
         learning_rate_fraction=f.learning_rate_fraction, random_state=f.random_state,
     )
-    res = fit_dataset(loaded, method=f.method, epochs=f.delta_epochs, **common)
+    shaped: dict[str, Any] = {}
+    if f.shape is not None:
+        shaped["shape"] = f.shape
+    if f.smoothness:
+        shaped["smoothness"] = f.smoothness
+    selection = None
+    if f.select:
+        from ..ident.select import select_hyperparameters
+
+        crit = "simulation" if (d.time and d.position and "acceleration" in f.linear) else "equation"
+        sel_kw = {k: v for k, v in common.items() if k not in ("exclude_below", "exclude_transitions",
+                                                                "stick_velocity", "random_state",
+                                                                "learning_rate_fraction")}
+        selection = select_hyperparameters(
+            path, f.select, criterion=crit, time=d.time, cutoff=d.cutoff, edge=d.edge, decimate=d.decimate,
+            units={k: v for k, v in d.units.items() if k in keep} or None,
+            exclude_below=f.exclude_below, exclude_transitions=f.exclude_transitions, **sel_kw, **shaped)
+        for k, v in selection.best.items():
+            (common if k in common else shaped)[k] = v
+    res = fit_dataset(loaded, method=f.method, epochs=f.delta_epochs, **common, **shaped)
+    # the delta rule's learning curve, projected onto the same shape (no smoothness: a
+    # least-squares penalty)
+    dshape = {k: v for k, v in shaped.items() if k != "smoothness"}
     delta = res if f.method == "delta" else fit_dataset(loaded, method="delta",
-                                                        epochs=f.delta_epochs, **common)
+                                                        epochs=f.delta_epochs, **common, **dshape)
+    validation_logs = None
+    if f.validation_logs:
+        from ..ident.select import validate_on_logs
+        from ..model.modelfile import model_from_dict
+
+        validation_logs = validate_on_logs(model_from_dict(res.document), f.validation_logs)
     # the stuck band of the whole loaded log (as find_transitions takes it)
     stick = slip_mask(loaded.column(vel_name), f.stick_velocity)[1]
     ds = res.dataset  # the rows the fit used (after the exclusions), in time order
@@ -383,6 +420,7 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
         source_sha256=_file_sha256(path),
         slip=slip_mask(ds.column(vel_name), stick)[0], stick_velocity=stick,
         target_name=f.target, axis=res.document.get("axis"), log_path=str(path),
+        selection=selection, validation_logs=validation_logs,
     )
 
 
