@@ -215,6 +215,25 @@ class VerdictSpec:
     improvement_factor : float
         ``improvement_over_pd`` passes when PD alone's RMS error over the last window is at
         least this many times the adaptive run's.
+    whiteness_decimation : int or None
+        Decimation of the residual tests; default ``fs / cutoff`` of the derivative filter
+        (the rate at which the derived signals' samples are about independent; 1 when the
+        log's velocity is not derived).
+    stick_band_tolerance : float
+        ``stick_band`` passes when the model's ``F(0+)`` and ``F(0-)`` are each within this
+        relative deviation of the breakaway events' (default 0.1).
+    low_speed_velocity : float or None
+        ``low_speed_error`` judges the slipping samples with ``|v|`` below this (velocity
+        unit; default 5 % of the log's largest ``|v|``).
+    low_speed_max : float or None
+        Largest RMS friction error there (force unit; default 10 % of the events' mean
+        breakaway level, else of the largest ``|target|``).
+    simulation_fit_min : float
+        ``simulation_fit`` passes when the simulation's FIT is at least this (%).
+    replay : Path or None
+        A scenario with a ``[replay]`` table and a ``[plant] model``: the log's own loop,
+        replayed on the fitted model for ``simulation_fit`` (a closed-loop log); without it,
+        the free run from the logged drive.
     """
 
     fit_min_percent: float = 90.0
@@ -222,6 +241,12 @@ class VerdictSpec:
     whiteness_lags: int = 25
     inertia_tolerance: float = 0.05
     improvement_factor: float = 2.0
+    whiteness_decimation: int | None = None
+    stick_band_tolerance: float = 0.1
+    low_speed_velocity: float | None = None
+    low_speed_max: float | None = None
+    simulation_fit_min: float = 90.0
+    replay: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -480,7 +505,13 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
                             moments=sorted(cl.moments or [0.5, 2.0, 10.0, 25.0, 40.0]),
                             window=2 * math.pi if cl.window is None else cl.window)
     checks = _checks(doc, d, runs, dia, base)
-    verdict = VerdictSpec(**(doc.verdict.given() if doc.verdict else {}))
+    vkw = doc.verdict.given() if doc.verdict else {}
+    if "replay" in vkw:
+        rp = _resolve(base, vkw["replay"])
+        if not rp.is_file():
+            raise ConfigError(f"{src}: [verdict].replay {vkw['replay']!r}: no such file ({rp})")
+        vkw["replay"] = rp
+    verdict = VerdictSpec(**vkw)
     sweep_dir: Path | None = None
     if doc.robustness is not None:
         sweep_dir = _resolve(base, doc.robustness.sweep)

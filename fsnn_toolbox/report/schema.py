@@ -149,6 +149,14 @@ class VerdictTable(Table):
     whiteness_lags: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")
     inertia_tolerance: Pos = None
     improvement_factor: Pos = None
+    whiteness_decimation: int | None = Field(None, ge=1, le=10000,
+                                             description="an integer in [1, 10000]")
+    stick_band_tolerance: Pos = None
+    low_speed_velocity: Pos = None
+    low_speed_max: Pos = None
+    simulation_fit_min: float | None = Field(None, le=100, allow_inf_nan=False,
+                                             description="a finite number <= 100")
+    replay: Str = None
 
 
 class RobustnessTable(Table):

@@ -27,7 +27,7 @@ from .recipe import Recipe
 from .verdict import VerdictRow, closed_loop_rows, identification_rows, slip_mask
 
 __all__ = ["Study", "FitPart", "IdentPart", "Baseline", "RunPart", "VerdictRow", "run_study",
-           "LR_BOUND_ROWS"]
+           "LR_BOUND_ROWS", "identification_evidence", "replay_fit"]
 
 #: (field of LearningRateBounds, formula, meaning) of the learning-rate table
 LR_BOUND_ROWS = (
@@ -108,6 +108,12 @@ class FitPart:
     log_path : str
         The log the fit read (a temporary file for a simulated scenario: valid only while
         the study runs).
+    full : Dataset or None
+        The whole loaded log, before the fit's exclusions (the events and the low-speed
+        samples are read from it).
+    near : ndarray of bool or None
+        Rows within ``[fit].exclude_transitions`` s of a stick/slip transition (None without
+        that key): there the one-step residual is the derivative filter's smear.
     """
 
     result: Any
@@ -132,6 +138,8 @@ class FitPart:
     target_name: str = ""
     axis: str | None = None
     log_path: str = ""
+    full: Any = None
+    near: np.ndarray | None = None
 
 
 @short_repr("label", "kind", "n_neurons")
@@ -383,8 +391,21 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
         source=str(d.path.name) if d.path is not None else f"simulated: scenario {d.scenario}",
         source_sha256=_file_sha256(path),
         slip=slip_mask(ds.column(vel_name), stick)[0], stick_velocity=stick,
-        target_name=f.target, axis=res.document.get("axis"), log_path=str(path),
+        target_name=f.target, axis=res.document.get("axis"), log_path=str(path), full=loaded,
+        near=_near(recipe, loaded, t),
     )
+
+
+def _near(recipe: Recipe, full: Any, t: np.ndarray) -> np.ndarray | None:
+    """Rows at times ``t`` within ``[fit].exclude_transitions`` of a transition of ``full``."""
+    from ..data import find_transitions
+    from ..data.transitions import near_transitions
+
+    d, f = recipe.data, recipe.fit
+    if f.exclude_transitions is None or not d.time:
+        return None
+    tr = find_transitions(full.column(d.time), full.column(f.inputs[0]), stick_velocity=f.stick_velocity)
+    return near_transitions(t, tr.times, f.exclude_transitions)
 
 
 def _ident(recipe: Recipe, fp: FitPart) -> IdentPart:
@@ -475,7 +496,10 @@ def _gains(recipe: Recipe, fp: FitPart) -> tuple[Any, Any]:
     model = fp.result.model
     if c.eps_bound == "fit":
         # 200 resamples: the interval of a high quantile is a side note to eps_N = max |res|
-        eps = eps_from_residuals(fp.y - fp.y_hat, seed=recipe.seed, n_boot=200,
+        # with the two-stage fit the rows hold the transitions' windows, where the residual
+        # is the derivative filter's smear, not the friction's reconstruction error
+        keep = ~fp.near if (fp.near is not None and recipe.fit.stick_band) else slice(None)
+        eps = eps_from_residuals((fp.y - fp.y_hat)[keep], seed=recipe.seed, n_boot=200,
                                  w_bound=weight_bound(model.weights_))
     else:
         eps = EpsBound(eps_bound=float(c.eps_bound), source="given")
@@ -582,8 +606,168 @@ def _closed_loop(recipe: Recipe, progress: Callable[[str], None]) -> list[RunPar
 _AT_LEAST = frozenset({"dead_zone_width"})
 
 
-def _verdict(recipe: Recipe, fp: FitPart, study_gc: Any, runs: list[RunPart]) -> list[VerdictRow]:
-    rows = identification_rows(recipe, fp)
+def _model_band(fp: FitPart) -> tuple[float, float] | None:
+    """The fitted curve's one-sided limits at rest, when it is a function of velocity alone."""
+    model = fp.result.model
+    b = model.basis_
+    if b.n_inputs != 1:
+        return None
+    x = np.zeros((2, len(fp.result.columns)))
+    eps = 1e-12 * max(1.0, abs(b.domain[0][1] - b.domain[0][0]))
+    x[:, 0] = (-eps, eps)
+    lo, hi = model.predict(x)
+    return float(lo), float(hi)
+
+
+def replay_fit(scenario: Any) -> tuple[float, str]:
+    """FIT of the tracking error of a replayed logged loop, simulated against logged.
+
+    In closed loop the position is mostly the reference, so the position's own FIT is high
+    for any plant that the controller can drive; the tracking error ``q_d - q`` is what the
+    plant's friction decides.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With a ``[replay]`` table naming the measured position.
+
+    Returns
+    -------
+    (float, str)
+        The FIT in % (NaN when the run did not finish) and what was compared.
+    """
+    from ..model.metrics import fit_metrics
+    from ..sim import simulate
+
+    res = simulate(scenario, raise_on_failure=False)
+    rs = scenario.replay
+    name = scenario.name
+    if res.status != "ok" or rs is None or rs.position is None:
+        why = (f"the replay did not finish (status {res.status})" if res.status != "ok"
+               else "the replay scenario names no measured position ([replay].position)")
+        return math.nan, f"replay of {name}: {why}"
+    q_meas = rs.measured(rs.position, res.t)
+    m = fit_metrics(res["q_d"] - q_meas, res["q_d"] - res["q"])
+    mq = fit_metrics(q_meas, res["q"])
+    return m.fit_percent, (
+        f"replay of the logged loop ({name}: its reference and controller, "
+        f"{res.t[-1] - res.t[0]:.4g} s): FIT of the tracking error q_d - q, simulated against "
+        f"logged (the position's own FIT, {mq.fit_percent:.2f} %, is mostly the reference's)")
+
+
+def _replay_fit(recipe: Recipe, fp: FitPart) -> tuple[float, str]:
+    """:func:`replay_fit` of ``[verdict].replay`` with the fitted model as the plant."""
+    from ..errors import ModelFileError, ParameterError
+    from .machine import _load
+
+    path = recipe.verdict.replay
+    assert path is not None
+    with tempfile.TemporaryDirectory(prefix="fsnn-replay-") as tmp:
+        mf = Path(tmp) / "fitted_model.json"
+        fp.result.save(mf)
+        try:
+            sc = _load(path, mf)
+        except (ConfigError, ModelFileError, ParameterError) as exc:
+            return math.nan, f"replay of {path.name} on the fitted model: cannot be built: {exc}"
+        return replay_fit(sc)
+
+
+def identification_evidence(recipe: Recipe, fp: FitPart, ident: IdentPart | None) -> dict[str, Any]:
+    """What the identification checks need beyond the fit's rows (see
+    :func:`~fsnn_toolbox.report.verdict.identification_rows`).
+
+    Parameters
+    ----------
+    recipe : Recipe
+    fp : FitPart
+    ident : IdentPart or None
+        Its free-run simulation (``compare``) serves ``simulation_fit`` without a replay.
+
+    Returns
+    -------
+    dict
+    """
+    from ..data import default_cutoff, sampling_frequency, static_band_from_events, stick_events
+    from .verdict import filter_decimation
+
+    d, f, vs = recipe.data, recipe.fit, recipe.verdict
+    full = fp.full
+    ev: dict[str, Any] = {}
+    t_full = full.column(d.time) if (full is not None and d.time) else None
+    fit_v = f.inputs[0]
+    ev["near"] = fp.near
+    # decimation of the residual tests: the derivative filter's fs / cutoff
+    if vs.whiteness_decimation is not None:
+        ev["decimation"], ev["decimation_why"] = vs.whiteness_decimation, " ([verdict].whiteness_decimation)"
+    elif t_full is not None and d.position is not None:
+        fs = float(sampling_frequency(t_full))
+        fc = d.cutoff if d.cutoff is not None else default_cutoff(fs)
+        ev["decimation"] = filter_decimation(fs, fc)
+        ev["decimation_why"] = f" (fs {fs:.4g} Hz, cutoff {fc:.4g} Hz)"
+    else:
+        ev["decimation"], ev["decimation_why"] = 1, " (no derivative filter: the velocity is logged)"
+    # stick_band: the breakaway events of the whole log
+    ev["model_band"] = _model_band(fp)
+    if t_full is None:
+        ev["events_why"] = "the log has no time column ([data].time): no stuck intervals to time"
+    elif ev["model_band"] is None:
+        ev["events_why"] = "the model is not a function of the velocity alone"
+    else:
+        band = static_band_from_events(stick_events(
+            t_full, full.column(fit_v), full.column(f.target), stick_velocity=f.stick_velocity,
+            **({"min_stuck": f.min_stuck} if f.min_stuck is not None else {})))
+        if band.complete:
+            ev["events"] = band
+        else:
+            ev["events_why"] = (f"the log has {band.n_plus} positive and {band.n_minus} negative "
+                                "slip onsets after a stuck interval; the band needs two of each")
+    # low_speed_error: the whole log's slipping samples below the stated velocity
+    if full is not None and ev["model_band"] is not None:
+        vaxis = full.column(fp.velocity_name)
+        vmax = float(np.max(np.abs(vaxis))) if vaxis.size else 0.0
+        stick = fp.stick_velocity
+        v_low = vs.low_speed_velocity if vs.low_speed_velocity is not None else 0.05 * vmax
+        sel = (np.abs(vaxis) >= stick) & (np.abs(vaxis) < v_low)
+        model = fp.result.model
+        if d.truth is not None:
+            X = np.zeros((int(np.count_nonzero(sel)), len(fp.result.columns)))
+            X[:, 0] = vaxis[sel]
+            err = model.predict(X) - full.column(d.truth)[sel]
+            against = f"the log's true friction {d.truth} (the model's curve at {fp.velocity_name})"
+        else:
+            X = full.matrix(fp.result.columns)[sel]
+            err = model.predict(X) - full.column(f.target)[sel]
+            against = f"the logged {f.target} (one-step residual; the log has no true friction)"
+        if vs.low_speed_max is not None:
+            limit = vs.low_speed_max
+        elif ev.get("events") is not None:
+            limit = 0.05 * (ev["events"].f0_plus - ev["events"].f0_minus)
+        else:
+            limit = 0.1 * float(np.max(np.abs(full.column(f.target))))
+        if v_low <= stick:
+            ev["low_speed_why"] = (f"the stated velocity {v_low:.4g} is within the stuck band "
+                                   f"{stick:.4g}: no slipping samples below it")
+        else:
+            ev["low_speed"] = {"error": err, "velocity_limit": v_low, "stick_velocity": stick,
+                               "limit": limit, "against": against, "velocity_name": fp.velocity_name}
+    else:
+        ev["low_speed_why"] = "the model is not a function of the velocity alone"
+    # simulation_fit: the replay of the logged loop, else the free run
+    if vs.replay is not None:
+        ev["sim"] = _replay_fit(recipe, fp)
+    elif ident is not None and ident.compare is not None:
+        c = ident.compare
+        ev["sim"] = (c.metrics.fit_percent,
+                     f"free run of the fitted model from the logged drive and initial state "
+                     f"(fsnn compare): FIT of the position over {c.metrics.n} samples")
+    else:
+        ev["sim_why"] = ident.compare_note if ident is not None else "not simulated"
+    return ev
+
+
+def _verdict(recipe: Recipe, fp: FitPart, study_gc: Any, runs: list[RunPart],
+             ident: IdentPart | None = None) -> list[VerdictRow]:
+    rows = identification_rows(recipe, fp, identification_evidence(recipe, fp, ident))
     from ..data.units import translate_units
 
     ax = fp.axis
@@ -679,7 +863,7 @@ def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Stu
             pending.cancel()
             raise
         runs, seconds["closed_loop"] = pending.result()
-    rows = _verdict(recipe, fp, gc, runs)
+    rows = _verdict(recipe, fp, gc, runs, ident)
     prov = {
         "versions": _versions(),
         "platform": f"{platform.system()} {platform.release()} {platform.machine()}",

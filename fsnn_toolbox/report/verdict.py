@@ -1,9 +1,17 @@
 """The verdict of a report: checks of the identification, the design and the closed loop that
 can each fail.
 
-* identification: ``fit_quality`` (validation FIT on the slipping samples, where friction is
-  a function of velocity), ``residual_whiteness`` (autocorrelation of those residuals) and
-  ``inertia`` (the identified acceleration coefficient against the design value);
+* identification: ``fit_quality`` (one-step validation FIT on the slipping samples, where
+  friction is a function of velocity, outside the transitions' windows when the fit drops
+  them), ``residual_whiteness`` and ``residual_input_independence`` (Ljung's tests of those
+  residuals' autocorrelation and of their cross-correlation with past inputs, evaluated at
+  the rate the derivative filter supports: decimated by ``fs / cutoff``), ``inertia`` (the
+  identified acceleration coefficient against the design value), and the checks that look
+  where friction matters: ``stick_band`` (the model's ``F(0+-)`` against the log's breakaway
+  events), ``low_speed_error`` (friction error below a stated velocity, against the log's
+  true friction where it has one, else the one-step residual) and ``simulation_fit`` (the
+  replay of the logged loop under its own controller, or the free run).  A check the log
+  does not allow is a *skipped* row that says why (it neither passes nor fails the verdict);
 * design: the checks of :func:`fsnn_toolbox.design.check_gains`;
 * closed loop, per adaptive run: ``weights_converged`` (the simulation's own convergence
   criterion, independent of the run's length), ``improvement_over_pd`` (RMS tracking error
@@ -26,7 +34,8 @@ import numpy as np
 from .._repr import short_repr
 
 __all__ = ["VerdictRow", "identification_rows", "closed_loop_rows", "weights_converged_of",
-           "slip_mask"]
+           "slip_mask", "whiteness_row", "independence_row", "stick_band_row", "low_speed_row",
+           "simulation_fit_row", "skipped_row", "filter_decimation"]
 
 
 @short_repr("section", "name", "value", "limit", "unit", "passed")
@@ -50,6 +59,9 @@ class VerdictRow:
         What was compared, and why it failed when it did.
     relation : str
         ``"<="`` or ``">="``: how ``value`` must stand to ``limit`` to pass.
+    skipped : bool
+        The log does not allow the check (``detail`` says why): it counts as passed, and
+        the report shows it as skipped.
     """
 
     section: str
@@ -60,6 +72,7 @@ class VerdictRow:
     passed: bool
     detail: str
     relation: str = "<="
+    skipped: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready fields."""
@@ -70,6 +83,191 @@ def _row(section: str, name: str, value: float, limit: float, unit: str, relatio
          detail: str) -> VerdictRow:
     ok = math.isfinite(value) and (value <= limit if relation == "<=" else value >= limit)
     return VerdictRow(section, name, float(value), float(limit), unit, bool(ok), detail, relation)
+
+
+def skipped_row(section: str, name: str, limit: float, unit: str, relation: str,
+                why: str) -> VerdictRow:
+    """A check the log does not allow: counted as passed, shown as skipped, with why."""
+    return VerdictRow(section, name, math.nan, float(limit), unit, True, f"skipped: {why}",
+                      relation, skipped=True)
+
+
+def filter_decimation(fs: float, cutoff: float | None) -> int:
+    """Decimation at which the derived signals' samples are about independent: ``fs / cutoff``
+    (rounded, at least 1); 1 without a derivative filter (``cutoff`` None)."""
+    if cutoff is None or not (cutoff > 0 and math.isfinite(fs) and fs > 0):
+        return 1
+    return max(1, int(round(fs / cutoff)))
+
+
+def _decimated(x: np.ndarray, d: int) -> np.ndarray:
+    return np.asarray(x, dtype=float)[::d]
+
+
+def whiteness_row(residual: np.ndarray, *, decimation: int, lags: int, max_fraction: float,
+                  what: str, section: str = "identification") -> VerdictRow:
+    """``residual_whiteness``: share of lags ``1..lags`` of the residual's autocorrelation,
+    decimated by ``decimation``, outside the 95 % band ``+-1.96 / sqrt(n)``.
+
+    Parameters
+    ----------
+    residual : ndarray
+        The residuals, in time order (of the rows judged).
+    decimation : int
+        Keep every ``decimation``-th residual (:func:`filter_decimation`).
+    lags : int
+        Largest lag, in decimated samples.
+    max_fraction : float
+        Largest share outside that passes (white: about 0.05).
+    what : str
+        Which residuals, for the detail.
+    section : str
+
+    Returns
+    -------
+    VerdictRow
+    """
+    from ..model.resid import resid
+
+    e = _decimated(residual, decimation)
+    if e.size < lags + 3:
+        return _row(section, "residual_whiteness", math.nan, max_fraction, "", "<=",
+                    f"{what}: {e.size} samples after decimation by {decimation}, fewer than the "
+                    f"{lags + 3} the test needs")
+    r = resid(e, max_lag=lags)
+    m = r.lags.shape[0] - 1
+    return _row(section, "residual_whiteness", r.acf_outside / m, max_fraction, "", "<=",
+                f"share of lags 1..{m} of the autocorrelation of the {what}, decimated by "
+                f"{decimation} (the derivative filter's fs / cutoff; {r.n} samples), outside the "
+                f"95 % band +-{r.band:.3g} (about 0.05 when white); lag-1 autocorrelation "
+                f"{float(r.acf[1]):.2f}")
+
+
+def independence_row(residual: np.ndarray, inp: np.ndarray, *, decimation: int, lags: int,
+                     max_fraction: float, what: str, input_name: str,
+                     section: str = "identification") -> VerdictRow:
+    """``residual_input_independence``: Ljung's test of the cross-correlation of the residual
+    with past inputs (lags ``0..lags``, the residual after the input), decimated like
+    :func:`whiteness_row`; the share of lags outside ``+-1.96 / sqrt(n)`` (the band of a
+    white residual independent of the input, whatever the input's own spectrum).
+
+    Parameters
+    ----------
+    residual, inp : ndarray
+        Residuals and the input, same rows.
+    decimation, lags, max_fraction, what, section
+        As :func:`whiteness_row`.
+    input_name : str
+
+    Returns
+    -------
+    VerdictRow
+    """
+    from ..model.resid import resid
+
+    e, u = _decimated(residual, decimation), _decimated(inp, decimation)
+    name = "residual_input_independence"
+    if e.size < lags + 3:
+        return _row(section, name, math.nan, max_fraction, "", "<=",
+                    f"{what}: {e.size} samples after decimation by {decimation}, too few")
+    r = resid(e, u, max_lag=lags, input_name=input_name)
+    assert r.ccf is not None
+    past = r.xlags >= 0
+    out = int(np.count_nonzero(np.abs(r.ccf[past]) > r.band))
+    k = int(np.count_nonzero(past))
+    return _row(section, name, out / k, max_fraction, "", "<=",
+                f"share of lags 0..{k - 1} of the cross-correlation of the {what} with past "
+                f"{input_name}, decimated by {decimation} ({r.n} samples), outside the 95 % band "
+                f"+-{r.band:.3g} (about 0.05 when independent); largest "
+                f"{float(np.max(np.abs(r.ccf[past]))):.2f}")
+
+
+def stick_band_row(model_band: tuple[float, float], events: Any, tolerance: float, unit: str,
+                   section: str = "identification") -> VerdictRow:
+    """``stick_band``: the model's one-sided limits at rest against the breakaway events.
+
+    Parameters
+    ----------
+    model_band : (float, float)
+        The model's ``(F(0-), F(0+))``.
+    events : StaticBand
+        From :func:`fsnn_toolbox.data.static_band_from_events` (both sides estimated).
+    tolerance : float
+        Largest relative deviation of either side that passes.
+    unit : str
+        Force or torque unit.
+    section : str
+
+    Returns
+    -------
+    VerdictRow
+        Value: the larger of ``|F(0+)_model / F(0+)_events - 1|`` and the same for
+        ``F(0-)``, in %.
+    """
+    lo, hi = model_band
+    dp = abs(hi / events.f0_plus - 1.0) if events.f0_plus else math.inf
+    dn = abs(lo / events.f0_minus - 1.0) if events.f0_minus else math.inf
+    u = f" {unit}" if unit else ""
+    return _row(section, "stick_band", 100.0 * max(dp, dn), 100.0 * tolerance, "%", "<=",
+                f"model F(0+) = {hi:.4g}{u}, F(0-) = {lo:.4g}{u} against the {events.n_plus} + "
+                f"{events.n_minus} breakaway events' {events.f0_plus:.4g}{u} (95 % CI "
+                f"{events.ci95_plus[0]:.4g} .. {events.ci95_plus[1]:.4g}) and "
+                f"{events.f0_minus:.4g}{u} (95 % CI {events.ci95_minus[0]:.4g} .. "
+                f"{events.ci95_minus[1]:.4g}); stuck: |v| < {events.stick_velocity:.4g} for at "
+                f"least {events.min_stuck:g} s")
+
+
+def low_speed_row(error: np.ndarray, *, velocity_limit: float, stick_velocity: float,
+                  limit: float, unit: str, against: str, velocity_name: str,
+                  section: str = "identification") -> VerdictRow:
+    """``low_speed_error``: RMS friction error on the slipping samples below a velocity.
+
+    Parameters
+    ----------
+    error : ndarray
+        Model minus reference on the rows with ``stick_velocity <= |v| < velocity_limit``.
+    velocity_limit, stick_velocity : float
+        The window (velocity unit).
+    limit : float
+        Largest RMS that passes (force unit).
+    unit : str
+    against : str
+        What the reference is (the true friction column, or the logged drive).
+    velocity_name : str
+    section : str
+
+    Returns
+    -------
+    VerdictRow
+    """
+    n = int(error.size)
+    rms = float(np.sqrt(np.mean(np.square(error)))) if n else math.nan
+    peak = float(np.max(np.abs(error))) if n else math.nan
+    return _row(section, "low_speed_error", rms if n >= 10 else math.nan, limit, unit, "<=",
+                f"RMS of the model's friction minus {against} on the {n} samples with "
+                f"{stick_velocity:.4g} <= |{velocity_name}| < {velocity_limit:.4g} (largest "
+                f"{peak:.3g}{' ' + unit if unit else ''})" + ("" if n >= 10 else "; fewer than 10 samples"))
+
+
+def simulation_fit_row(fit_percent: float, limit: float, what: str,
+                       section: str = "identification") -> VerdictRow:
+    """``simulation_fit``: a simulation's MATLAB-style FIT (%), ``100 (1 - ||y - y_sim|| /
+    ||y - mean(y)||)``, at least ``limit``.
+
+    Parameters
+    ----------
+    fit_percent : float
+        NaN when the simulation failed (the row fails).
+    limit : float
+    what : str
+        Which simulation of which signal.
+    section : str
+
+    Returns
+    -------
+    VerdictRow
+    """
+    return _row(section, "simulation_fit", fit_percent, limit, "%", ">=", what)
 
 
 def slip_mask(velocity: np.ndarray, stick_velocity: float | None) -> tuple[np.ndarray, float]:
@@ -98,8 +296,8 @@ def slip_mask(velocity: np.ndarray, stick_velocity: float | None) -> tuple[np.nd
     return v >= stick_velocity, float(stick_velocity)
 
 
-def identification_rows(recipe: Any, fp: Any) -> list[VerdictRow]:
-    """``fit_quality``, ``residual_whiteness`` and (with an acceleration term) ``inertia``.
+def identification_rows(recipe: Any, fp: Any, evidence: dict[str, Any] | None = None) -> list[VerdictRow]:
+    """The identification checks (see the module docstring).
 
     Parameters
     ----------
@@ -107,53 +305,97 @@ def identification_rows(recipe: Any, fp: Any) -> list[VerdictRow]:
         Its ``[verdict]`` limits, ``[fit]`` terms and ``[checks].inertia``.
     fp : FitPart
         The study's fit (``y``, ``y_hat``, ``slip``, ``n_estimation``).
+    evidence : dict, optional
+        What the study measured for the checks that need more than the fit's rows
+        (:func:`fsnn_toolbox.report.study.identification_evidence`): ``near`` (rows of
+        ``fp`` within the transitions' windows, or None), ``decimation`` and
+        ``decimation_why``, ``events`` (StaticBand or None) and ``events_why``,
+        ``model_band``, ``low_speed`` (dict or None) and ``low_speed_why``, ``sim`` ((FIT,
+        what) or None) and ``sim_why``.  Without it only ``fit_quality``, the residual
+        tests (undecimated) and ``inertia`` are made.
 
     Returns
     -------
     list of VerdictRow
     """
-    from ..model.metrics import fit_metrics, residual_autocorrelation
+    from ..model.metrics import fit_metrics
 
+    ev = evidence or {}
     vs = recipe.verdict
     sec = "identification"
     rows = []
     n = fp.n_estimation
     val = np.zeros(fp.y.shape, dtype=bool)
     val[n:] = True
-    sel = val & fp.slip
+    near = ev.get("near")
+    sel = val & fp.slip & (~near if near is not None else True)
     k = int(np.count_nonzero(sel))
     band = f"|{fp.velocity_name}| >= {fp.stick_velocity:.4g}"
+    where = (f"slipping validation samples ({band}) outside the transitions' +-"
+             f"{recipe.fit.exclude_transitions:g} s windows" if near is not None
+             else f"slipping validation samples ({band})")
+    dec = int(ev.get("decimation", 1))
+    lags = int(vs.whiteness_lags)
     if k < 2:
         why = ("no validation part ([fit].valid_fraction = 0)" if not np.any(val)
-               else f"fewer than 2 slipping validation samples ({band})")
+               else f"fewer than 2 {where}")
         rows.append(_row(sec, "fit_quality", math.nan, vs.fit_min_percent, "%", ">=",
-                         f"validation FIT on the slipping samples: {why}"))
+                         f"one-step FIT on the {where}: {why}"))
         rows.append(_row(sec, "residual_whiteness", math.nan, vs.whiteness_max_fraction, "", "<=",
-                         f"residual autocorrelation of the slipping validation samples: {why}"))
+                         f"residual autocorrelation of the {where}: {why}"))
+        rows.append(_row(sec, "residual_input_independence", math.nan, vs.whiteness_max_fraction,
+                         "", "<=", f"residual-input cross-correlation of the {where}: {why}"))
     else:
         m = fit_metrics(fp.y[sel], fp.y_hat[sel])
         rows.append(_row(
             sec, "fit_quality", m.fit_percent, vs.fit_min_percent, "%", ">=",
-            f"validation FIT on the {k} slipping samples ({band}; the regression may include "
-            f"stuck samples for eps_N), {fp.target_name} against the model's prediction"))
-        acf: dict[str, Any] = residual_autocorrelation(fp.y[sel] - fp.y_hat[sel],
-                                                       max_lag=vs.whiteness_lags)
-        r1 = float(acf["acf"][1]) if len(acf["acf"]) > 1 else math.nan
-        rows.append(_row(
-            sec, "residual_whiteness", float(acf["fraction_outside"]), vs.whiteness_max_fraction,
-            "", "<=",
-            f"share of lags 1..{vs.whiteness_lags} of the slipping validation residuals' "
-            f"autocorrelation outside the 95 % band +-{float(acf['band']):.3g} (about 0.05 when "
-            f"white); lag-1 autocorrelation {r1:.2f}"))
+            f"one-step FIT (validation, slipping) on the {k} {where}, {fp.target_name} against "
+            "the model's prediction"))
+        e = fp.y[sel] - fp.y_hat[sel]
+        what = f"one-step residuals of the {where}"
+        rows.append(whiteness_row(e, decimation=dec, lags=lags,
+                                  max_fraction=vs.whiteness_max_fraction, what=what))
+        rows[-1].detail += ev.get("decimation_why", "")
+        rows.append(independence_row(e, fp.velocity[sel], decimation=dec, lags=lags,
+                                     max_fraction=vs.whiteness_max_fraction, what=what,
+                                     input_name=fp.velocity_name))
     lin = list(recipe.fit.linear)
     if "acceleration" in lin:
         j_hat = float(fp.result.model.linear_coef_[lin.index("acceleration")])
-        j = float(recipe.checks.inertia)
-        rel = 100.0 * (j_hat / j - 1.0)
-        rows.append(_row(
-            sec, "inertia", abs(rel), 100.0 * vs.inertia_tolerance, "%", "<=",
-            f"identified acceleration coefficient {j_hat:.6g} against the design value "
-            f"[checks].inertia = {j:.6g} ({rel:+.2f} %)"))
+        j = getattr(recipe.checks, "inertia", None) if recipe.checks is not None else None
+        if j is None:
+            rows.append(skipped_row(sec, "inertia", 100.0 * vs.inertia_tolerance, "%", "<=",
+                                    f"no design value to compare the identified {j_hat:.6g} with "
+                                    "(no [checks].inertia)"))
+        else:
+            rel = 100.0 * (j_hat / float(j) - 1.0)
+            rows.append(_row(
+                sec, "inertia", abs(rel), 100.0 * vs.inertia_tolerance, "%", "<=",
+                f"identified acceleration coefficient {j_hat:.6g} against the design value "
+                f"[checks].inertia = {float(j):.6g} ({rel:+.2f} %)"))
+    if not ev:
+        return rows
+    unit = fp.target_unit
+    if ev.get("events") is not None and ev.get("model_band") is not None:
+        rows.append(stick_band_row(ev["model_band"], ev["events"], vs.stick_band_tolerance, unit))
+    else:
+        rows.append(skipped_row(sec, "stick_band", 100.0 * vs.stick_band_tolerance, "%", "<=",
+                                ev.get("events_why", "no breakaway events")))
+    ls = ev.get("low_speed")
+    if ls is not None:
+        rows.append(low_speed_row(ls["error"], velocity_limit=ls["velocity_limit"],
+                                  stick_velocity=ls["stick_velocity"], limit=ls["limit"],
+                                  unit=unit, against=ls["against"],
+                                  velocity_name=ls["velocity_name"]))
+    else:
+        rows.append(skipped_row(sec, "low_speed_error", math.nan, unit, "<=",
+                                ev.get("low_speed_why", "no low-speed samples")))
+    sim = ev.get("sim")
+    if sim is not None:
+        rows.append(simulation_fit_row(sim[0], vs.simulation_fit_min, sim[1]))
+    else:
+        rows.append(skipped_row(sec, "simulation_fit", vs.simulation_fit_min, "%", ">=",
+                                ev.get("sim_why", "not simulated")))
     return rows
 
 
