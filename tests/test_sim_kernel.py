@@ -78,7 +78,8 @@ def test_batch_runs_equal_single_runs():
     for i, sc in enumerate(runs):
         single = simulate(sc)
         # the batch keeps no logs, so it does not measure convergence (documented)
-        conv_keys = {"weights_converged", "weights_settle_time_s"}
+        conv_keys = {"weights_converged", "weights_settle_time_s", "error_settle_time_s", "settle_time_s",
+                     "convergence_decided_by"}
         assert set(batch.metrics) == set(single.summary) - conv_keys
         for k in batch.metrics:
             assert batch.metrics[k][i] == single.summary[k]

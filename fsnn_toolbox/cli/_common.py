@@ -16,7 +16,7 @@ from typing import Any
 from .._json import dumps, to_jsonable
 
 __all__ = ["scenario_arg", "check_scenario_exists", "run_command", "emit", "to_jsonable", "progress", "compile_notice", "input_path", "one_line", "int_in",
-           "finite_float"]
+           "finite_float", "scenario_files"]
 
 
 def emit(args: argparse.Namespace, payload: dict[str, Any], human: str | Callable[[], str]) -> None:
@@ -96,8 +96,50 @@ def check_scenario_exists(name: str) -> None:
                           f"(shipped: {list(builtin_scenarios())})")
 
 
+def scenario_files(sc: Any) -> list[tuple[str, str]]:
+    """The files a loaded scenario reads, labelled by their key (for the output guard).
+
+    Parameters
+    ----------
+    sc : Scenario
+        The scenario.
+
+    Returns
+    -------
+    list of (label, path)
+        ``plant.model``, ``reference.file``, ``disturbance.file``, ``replay.file``,
+        ``controller.initial_model`` as present.
+    """
+    out: list[tuple[str, str]] = []
+    info = getattr(sc.plant, "model_info", None)
+    if info and info.get("file"):
+        out.append(("plant.model", str(info["file"])))
+    for where in ("reference", "disturbance"):
+        sig = getattr(sc, where)
+        if sig.kind == "log":
+            out.append((f"{where}.file", str(sig.params["file"])))
+    if sc.replay is not None:
+        out.append(("replay.file", str(sc.replay.file)))
+    im = getattr(sc.controller, "initial_model", None)
+    if im:
+        out.append(("controller.initial_model", str(im)))
+    return out
+
+
+#: warnings of the running command, printed when it succeeds (an error line replaces them)
+_PENDING: list[str] = []
+
+
 def _showwarning(message, category, filename, lineno, file=None, line=None) -> None:  # noqa: ANN001
-    sys.stderr.write(f"fsnn: warning: {one_line(message)}\n")
+    text = f"fsnn: warning: {one_line(message)}"
+    if text not in _PENDING:
+        _PENDING.append(text)
+
+
+def _flush_warnings() -> None:
+    for text in _PENDING:
+        sys.stderr.write(text + "\n")
+    _PENDING.clear()
 
 
 def progress(total: float, label: str = "", unit: str = "") -> Callable[[float], None]:
@@ -151,15 +193,21 @@ def run_command(args: argparse.Namespace) -> int:
     )
 
     warnings.showwarning = _showwarning
+    _PENDING.clear()
     set_quiet(bool(getattr(args, "quiet", False)))
     prog = f"fsnn {args.command}"
     try:
-        return int(args._run(args) or 0)
+        # warnings wait for the outcome: printed after a success, dropped before an error
+        # (whose one line is all the user gets; a numpy overflow that led to it, say)
+        code = int(args._run(args) or 0)
+        _flush_warnings()
+        return code
     except (FSNNInputError, MissingExtraError, DivergenceError, SimulationError) as exc:
         # a diverging delta rule or a blown-up simulation follows from the options given
         sys.stderr.write(f"{prog}: error: {one_line(exc)}\n")
         return 2
     except DesignCheckFailed as exc:
+        _flush_warnings()  # a check that ran and failed: its warnings are part of the result
         sys.stderr.write(f"{prog}: check failed: {one_line(exc)}\n")
         return 3
     except (FileNotFoundError, IsADirectoryError, PermissionError, NotADirectoryError) as exc:
@@ -181,3 +229,5 @@ def run_command(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"{prog}: interrupted\n")
         return 130
+    finally:
+        _PENDING.clear()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import check_scenario_exists, emit, scenario_arg
+from ._common import check_scenario_exists, emit, input_path, scenario_arg
 
 HELP = "stick-slip hunting of a loop (PID, PI cascade): simulated steady state and predictions"
 DESCRIPTION = (
@@ -25,8 +25,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="first run length (default the scenario's; doubled while not yet repeating)")
     p.add_argument("--transient", type=float, metavar="S",
                    help="discard this much (default: until the slip onsets repeat)")
-    p.add_argument("--model", metavar="MODEL.json",
-                   help="a fitted model file: its static band and curve feed the predictions")
+    p.add_argument("--model", metavar="MODEL.json", type=input_path,
+                   help="a fitted model file: its static band and curve feed the predictions "
+                        "(default: the scenario's plant model, when its plant is one)")
     p.add_argument("--velocity-input", metavar="NAME", help="the model's velocity input (default its only one)")
     p.add_argument("--predict-only", action="store_true",
                    help="no simulation: the describing function and the switch model only")
@@ -35,7 +36,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     import math
-    from pathlib import Path
 
     from ..design.hunting import hunting_check
     from ..errors import ConfigError
@@ -47,8 +47,6 @@ def run(args: argparse.Namespace) -> int:
         v = getattr(args, opt)
         if v is not None and not (math.isfinite(v) and v > 0):
             raise ConfigError(f"--{opt} must be a finite number > 0, got {v!r}")
-    if args.model is not None and not Path(args.model).is_file():
-        raise ConfigError(f"{args.model}: no such model file")
     sc = load_scenario(name)
     chk = hunting_check(sc, model_file=args.model, velocity_input=args.velocity_input,
                         duration=args.duration, transient_s=args.transient, simulate=not args.predict_only)
@@ -60,7 +58,8 @@ def run(args: argparse.Namespace) -> int:
         if s is not None and s.hunting and s.amplitude is not None:
             lines.append(f"  amplitude {s.amplitude:.6g} about {s.mean:.6g}, slip every {s.slip_interval_s:.6g} s, "
                          f"period {s.period_s:.6g} s, stuck {100 * s.stick_fraction:.1f} % of the time "
-                         f"(transient discarded: {s.transient_s:.6g} s of {s.duration_s:.6g} s)")
+                         f"(transient {s.transient_s:.6g} s of {s.duration_s:.6g} s; figures over the "
+                         f"cycles from {s.window_start_s:.6g} s)")
         if chk.df_prediction:
             for p in chk.df_prediction:
                 lines.append(f"  describing function: a cycle of amplitude {p['position_amplitude']:.4g}, "

@@ -21,7 +21,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="scenario file, or the name of a shipped scenario")
     p.add_argument("--out", metavar="DIR", help="write <name>.csv and <name>.json here")
     p.add_argument("--log-weights", action="store_true",
-                   help="keep the weights at every log instant (adds the settling time)")
+                   help="log the weights at every log instant: --out DIR/<name>_weights.csv "
+                        "(time and one column per neuron); needs --out and adaptive weights")
     p.add_argument("--allow-long", action="store_true",
                    help="run even past the step/log limits (50e6 steps, 1e8 logged values)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -36,13 +37,32 @@ def run(args: argparse.Namespace) -> int:
 
     name = args.scenario
     check_scenario_exists(name)
+    if args.log_weights and not args.out:
+        from ..errors import ParameterError
+
+        raise ParameterError("--log-weights writes <name>_weights.csv into --out DIR: give --out")
+    if args.out is not None and not str(args.out).strip():
+        from ..errors import ParameterError
+
+        raise ParameterError("--out: an empty folder name")
     sc = load_scenario(name)
+    if args.log_weights and not sc.controller.has_fsnn and sc.controller.kind != "regressor":
+        from ..errors import ParameterError
+
+        raise ParameterError(f"--log-weights: the controller {sc.controller.kind!r} of {sc.name!r} has "
+                             "no adaptive weights to log")
     if args.out:
+        from ._common import scenario_files
         from ._guard import guard_outputs
 
         out = Path(args.out)
-        guard_outputs([("--out", out / f"{sc.name}.csv"), ("--out", out / f"{sc.name}.json")],
-                      [("SCENARIO.toml", name if Path(name).exists() else None)],
+        names = [f"{sc.name}.csv", f"{sc.name}.json"]
+        if sc.replay is not None:
+            names.append(f"{sc.name}_replay.csv")
+        if args.log_weights:
+            names.append(f"{sc.name}_weights.csv")
+        guard_outputs([("--out", out / n) for n in names],
+                      [("SCENARIO.toml", name if Path(name).exists() else None), *scenario_files(sc)],
                       folder=("--out", out))
     compile_notice("sim")
     bar = progress(1.0, f"fsnn simulate {sc.name}")
@@ -68,6 +88,10 @@ def run(args: argparse.Namespace) -> int:
             rcsv = out / f"{sc.name}_replay.csv"
             write_log(res.replay_signals, rcsv)
             files.insert(1, str(rcsv))
+        if args.log_weights and res.weights_history is not None:
+            wcsv = out / f"{sc.name}_weights.csv"
+            write_log(_weights_table(res), wcsv)
+            files.insert(-1, str(wcsv))
         write_log(res.to_frame(), csv)
         write_text_atomic(js, json.dumps(to_jsonable(payload), indent=2, allow_nan=False) + "\n")
         payload["files"] = files
@@ -93,3 +117,20 @@ def run(args: argparse.Namespace) -> int:
 
     emit(args, payload, human)
     return 0
+
+
+def _weights_table(res: object) -> dict[str, object]:
+    """``t`` and one column per neuron (the basis's feature names when they are usable)."""
+    import numpy as np
+
+    wh = np.asarray(res.weights_history)  # type: ignore[attr-defined]
+    t = np.asarray(res.t)[: wh.shape[0]]  # type: ignore[attr-defined]
+    basis = getattr(res, "basis", None)
+    names = list(basis.feature_names()) if basis is not None else []
+    ok = (len(names) == wh.shape[1] and len(set(names)) == len(names)
+          and all(n and n == n.strip() and "," not in n and '"' not in n and n != "t" for n in names))
+    cols = [f"W[{i}] {n}" for i, n in enumerate(names)] if ok else [f"W[{i}]" for i in range(wh.shape[1])]
+    table: dict[str, object] = {"t": t}
+    for j, c in enumerate(cols):
+        table[c] = wh[:, j]
+    return table

@@ -551,6 +551,10 @@ def hunting_check(scenario: Any, *, model_file: str | Path | None = None, veloci
     curve: Callable[[Any], Any] | None = None
     band = kin = None
     fv = 0.0
+    info = getattr(pl, "model_info", None)
+    if model_file is None and info and info.get("file"):
+        # the plant is a fitted model: its own static band and curve feed the predictions
+        model_file = info["file"]
     if model_file is not None:
         mb = static_band_from_model(model_file, velocity_input)
         curve, band, kin, fv = mb["curve"], mb["static_band"], mb["kinetic"], mb["viscous"]

@@ -14,7 +14,10 @@ run is *settled at t* when both hold:
 
 The settle time ``t_s`` is the earliest sample time from which the run stays settled at
 every later sample to the end, and the run is **converged** only when that holds over at
-least ``min_periods`` reference periods (default 3) before the run ends.  Every test uses
+least ``min_periods`` reference periods (default 3) before the run ends.  Each test's own
+settle time is reported too (``weights_settle_time_s``, ``error_settle_time_s``: the
+weights can settle well before the error stops falling), and ``decided_by`` names the test
+whose settle time is ``t_s`` (the later one).  Every test uses
 data up to ``t`` only, so a longer run of the same loop (bit-identical up to the shorter
 one's end) either confirms ``t_s`` or finds a later violation: it never moves ``t_s``
 earlier, and a short run that has not settled reports "not converged" (``None``), never
@@ -123,6 +126,14 @@ class Convergence:
     rms_e_last_period : float
         ``E(T)``, rad.
     criterion : ConvergenceCriterion
+    weights_settle_time_s, error_settle_time_s : float or None
+        The settle time of each test alone (the weights test, the error test), by the
+        same rule (settled at every later sample, for at least ``min_periods``); None when
+        that test alone does not get there.  ``settle_time_s`` is the later of the two.
+    decided_by : str
+        Which test decided: ``"weights"`` or ``"error"`` (the one that settles later, or
+        that fails at the end), ``"both"`` (they settle together or both fail), or
+        ``""`` (no test ran: no weights, a stopped or too short run).
     """
 
     converged: bool
@@ -132,6 +143,9 @@ class Convergence:
     error_change_last: float
     rms_e_last_period: float
     criterion: ConvergenceCriterion
+    weights_settle_time_s: float | None = None
+    error_settle_time_s: float | None = None
+    decided_by: str = ""
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict."""
@@ -261,8 +275,9 @@ def weights_convergence(t_w: np.ndarray, weights: np.ndarray, t: np.ndarray, e: 
     e = np.asarray(e, dtype=float)
     nan = float("nan")
 
-    def result(ok: bool, ts: float | None, reason: str, dw: float, de: float, el: float) -> Convergence:
-        return Convergence(ok, ts, reason, dw, de, el, criterion)
+    def result(ok: bool, ts: float | None, reason: str, dw: float, de: float, el: float,
+               tw: float | None = None, te: float | None = None, by: str = "") -> Convergence:
+        return Convergence(ok, ts, reason, dw, de, el, criterion, tw, te, by)
 
     if W.ndim != 2 or W.shape[0] != t_w.shape[0] or W.shape[1] == 0:
         return result(False, None, "no adaptive weights", nan, nan, nan)
@@ -298,7 +313,19 @@ def weights_convergence(t_w: np.ndarray, weights: np.ndarray, t: np.ndarray, e: 
     dw_last = float(dw[-1])
     de_last = float(de[-1]) if has_prev[-1] else nan
     e_last = float(e_now[-1])
+    t_min = criterion.min_periods * P - 1e-9 * P
+
+    def settle(good: np.ndarray) -> float | None:
+        """The settle time of one test alone (None when it fails at the end or too late)."""
+        if not good[-1]:
+            return None
+        bad_ = np.nonzero(~good)[0]
+        t0 = float(tq[int(bad_[-1]) + 1 if bad_.size else 0])
+        return t0 if t_end - t0 >= t_min else None
+
+    tw, te = settle(ok_w), settle(ok_e)
     if not ok[-1]:
+        by = "both" if not (ok_w[-1] or ok_e[-1]) else ("weights" if not ok_w[-1] else "error")
         if not has_prev[-1]:
             why = f"the run ({t_end:g} s) is shorter than two reference periods ({2 * P:.4g} s)"
         elif not ok_w[-1]:
@@ -308,11 +335,19 @@ def weights_convergence(t_w: np.ndarray, weights: np.ndarray, t: np.ndarray, e: 
         else:
             why = (f"at the end the per-period RMS error still falls by {de_last:.3g} per period "
                    f"(tolerance {criterion.error_tol:g})")
-        return result(False, None, why, dw_last, de_last, e_last)
+        return result(False, None, why, dw_last, de_last, e_last, tw, te, by)
     bad = np.nonzero(~ok)[0]
     i0 = int(bad[-1]) + 1 if bad.size else 0
     ts = float(tq[i0])
-    if t_end - ts < criterion.min_periods * P - 1e-9 * P:
+    # the test whose own last violation is the combined one decided
+    bw = np.nonzero(~ok_w)[0]
+    be = np.nonzero(~ok_e)[0]
+    lw = int(bw[-1]) if bw.size else -1
+    le = int(be[-1]) if be.size else -1
+    by = "both" if lw == le else ("weights" if lw > le else "error")
+    if t_end - ts < t_min:
         return result(False, None, f"settled only from {ts:.4g} s: {(t_end - ts) / P:.2f} periods before "
-                                   f"the end, {criterion.min_periods:g} needed", dw_last, de_last, e_last)
-    return result(True, ts, "converged", dw_last, de_last, e_last)
+                                   f"the end, {criterion.min_periods:g} needed", dw_last, de_last, e_last,
+                      tw, te, by)
+    return result(True, ts, f"converged (decided by the {by} test{'s' if by == 'both' else ''})",
+                  dw_last, de_last, e_last, tw, te, by)

@@ -46,8 +46,13 @@ class HuntingResult:
     stick_fraction : float or None
         Fraction of the analysed time spent stuck.
     transient_s : float
-        The start of the analysed window: everything before it was discarded, s (the
-        window is the later half of the whole cycles whose Poincare points repeat).
+        The end of the transient: the first slip onset from which the Poincare points
+        repeat within ``tol`` (s).  It does not depend on the run's length: a longer run
+        of the same loop only adds onsets that repeat.  (With ``transient_s`` given, that
+        time; when the points never repeat, the start of the run's second half.)
+    window_start_s : float or None
+        Start of the window the statistics are taken over (the later half of the whole
+        cycles after the transient), s.
     converged : bool
         The Poincare points (position and time between breakaways) repeated within
         ``tol`` from ``transient_s`` on; False when hunting but still drifting (the window
@@ -77,12 +82,13 @@ class HuntingResult:
     velocity_threshold: float
     duration_s: float
     reason: str
+    window_start_s: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (onsets as ``{"t", "q", "direction"}`` rows)."""
         d = {k: getattr(self, k) for k in ("hunting", "amplitude", "mean", "slip_interval_s", "period_s",
-                                            "stick_fraction", "transient_s", "converged", "n_slips",
-                                            "velocity_threshold", "duration_s", "reason")}
+                                            "stick_fraction", "transient_s", "window_start_s", "converged",
+                                            "n_slips", "velocity_threshold", "duration_s", "reason")}
         d["onsets"] = [{"t": t, "q": q, "direction": s} for t, q, s in self.onsets]
         return d
 
@@ -201,6 +207,7 @@ def characterise_hunting(t: Any, q: Any, v: Any, *, velocity_threshold: float | 
     if k0 is None or ot.size - k0 < p + 1:
         return result(True, "stick-slip recurs, but fewer than one whole cycle lies after the "
                             "transient: lengthen the run", transient_s=float(ot[-1]))
+    t_transient = float(ot[k0])
     n_all = (ot.size - 1 - k0) // p
     k1 = k0 + n_all * p
     # the statistics over the later half of the repeating cycles (the section repeats to
@@ -212,14 +219,19 @@ def characterise_hunting(t: Any, q: Any, v: Any, *, velocity_threshold: float | 
     amp = 0.5 * float(np.max(qw) - np.min(qw))
     interval = float((ot[k1] - ot[k0]) / (k1 - k0))
     period = float((ot[k1] - ot[k0]) / n_cyc)
+    if not (amp > 0 and period > 0):
+        # slip onsets that do not move the axis (a velocity flickering about the threshold)
+        return result(False, f"no hunting: the {k1 - k0} slip onsets after the transient move the axis "
+                             f"by {2 * amp:.3g} over {period:.3g} s (a degenerate cycle)",
+                      transient_s=t_transient)
     what = "alternating" if alternating else "one-directional"
     return result(
         True,
         f"hunting: {k1 - k0} slip onsets ({what}) after the transient, "
         f"{'repeating within ' + format(tol, 'g') if converged else 'not yet repeating (second half analysed)'}",
         amplitude=amp, mean=float(np.mean(qw)), slip_interval_s=interval, period_s=period,
-        stick_fraction=float(np.mean(stuck[w])), transient_s=float(ot[k0]), converged=bool(converged),
-        n_slips=int(k1 - k0),
+        stick_fraction=float(np.mean(stuck[w])), transient_s=t_transient, converged=bool(converged),
+        n_slips=int(k1 - k0), window_start_s=float(ot[k0]),
     )
 
 

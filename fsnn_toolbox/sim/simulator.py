@@ -446,8 +446,11 @@ class SimulationResult:
     summary : dict
         Metrics: ``rms_e, rms_e_first, rms_e_last`` (rad), ``fsnn_friction_rmse_last``
         (N m), ``max_abs_e`` (rad), ``w_norm_final``, ``weights_converged`` (bool; None
-        without adaptive weights) and ``weights_settle_time_s`` (s; None when not
-        converged), by :func:`~fsnn_toolbox.sim.convergence.weights_convergence`.
+        without adaptive weights: both tests settled), ``weights_settle_time_s`` and
+        ``error_settle_time_s`` (s; each test alone, None when it does not settle),
+        ``settle_time_s`` (the later of the two; None when not converged) and
+        ``convergence_decided_by`` (``"weights"``, ``"error"`` or ``"both"``), by
+        :func:`~fsnn_toolbox.sim.convergence.weights_convergence`.
     scenario : Scenario
     elapsed_s : float
         Wall time of the kernel call.
@@ -724,7 +727,11 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
     summ = _summary(acc, w)
     conv = _convergence(scenario, pk, log[:nrows], wlog, nrows, code == 0, log_weights)
     summ["weights_converged"] = None if conv is None else conv.converged
-    summ["weights_settle_time_s"] = None if conv is None else conv.settle_time_s
+    # each test's own settle time; the combined one (the later) and which test decided it
+    summ["weights_settle_time_s"] = None if conv is None else conv.weights_settle_time_s
+    summ["error_settle_time_s"] = None if conv is None else conv.error_settle_time_s
+    summ["settle_time_s"] = None if conv is None else conv.settle_time_s
+    summ["convergence_decided_by"] = None if conv is None else conv.decided_by
     wh = wlog[: min(nrows, n_wlog)] if (log_weights and wlog_every > 0) else None
     res = SimulationResult(
         name=scenario.name, signals=log[:nrows], columns=columns, weights=w,

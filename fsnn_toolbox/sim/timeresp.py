@@ -132,8 +132,16 @@ def simulation_summary(res: Any) -> str:
         lines.append(f"  adaptive-part vs friction RMSE (last window) = {m['fsnn_friction_rmse_last']:.4g} N m")
     if m.get("weights_converged") is not None:
         cv = res.extra.get("convergence", {})
-        lines.append("  weights: " + (f"converged, settle time {m['weights_settle_time_s']:.4g} s"
-                                      if m["weights_converged"] else f"not converged ({cv.get('reason')})")
+        def at(key: str) -> str:
+            v = m.get(key)
+            return "not settled" if v is None else f"{v:.4g} s"
+
+        alone = f"the weights alone settle at {at('weights_settle_time_s')}, the error at {at('error_settle_time_s')}"
+        by = m.get("convergence_decided_by") or ""
+        lines.append("  weights: " + (f"converged at {m['settle_time_s']:.4g} s, decided by the {by} test "
+                                      f"({alone})" if m["weights_converged"]
+                                      else f"not converged ({cv.get('reason')}"
+                                      + (f"; {alone})" if by else ")"))
                      + f"; criterion: {cv.get('criterion', {}).get('criterion', '')}")
     if "sampled_loop_factor" in res.extra:
         lines.append(f"  sampled loop factor (K_v + J lam + B) T / J = {res.extra['sampled_loop_factor']:.3g} "

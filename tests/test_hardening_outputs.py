@@ -1,0 +1,142 @@
+"""Issue 25 parts 4 and 6: --log-weights writes its file; outputs never overwrite the files
+a scenario reads; warnings before an error are not printed."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+SCEN = """\
+[plant]
+inertia = 1.0
+[reference]
+kind = "sine"
+amplitude = 1.0
+frequency = 1.0
+[controller]
+kind = "pd_fsnn"
+n_harmonics = 1
+inputs = ["q_d", "q_d_dot"]
+[time]
+duration = 1.0
+step = 0.001
+"""
+
+
+def _fsnn(*args: str, cwd=None) -> subprocess.CompletedProcess:
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    return subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", *args], capture_output=True,
+                          text=True, timeout=600, env=env, cwd=cwd)
+
+
+def test_log_weights_writes_the_weights_csv(tmp_path):
+    toml = tmp_path / "lw.toml"
+    toml.write_text(SCEN)
+    r = _fsnn("simulate", str(toml), "--out", str(tmp_path / "o"), "--log-weights", "--json")
+    assert r.returncode == 0, r.stderr
+    import pandas as pd
+
+    w = pd.read_csv(tmp_path / "o" / "lw_weights.csv")
+    s = pd.read_csv(tmp_path / "o" / "lw.csv")
+    assert w.columns[0] == "t" and w.shape[1] == 1 + 5  # 1 + 4 products of N = 1 over two inputs
+    assert w.columns[1].startswith("W[0]")
+    np.testing.assert_array_equal(w["t"], s["t"])
+    assert np.all(w.iloc[0, 1:] == 0.0) and np.any(w.iloc[-1, 1:] != 0.0)
+    assert str(tmp_path / "o" / "lw_weights.csv") in r.stdout
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--log-weights"], "give --out"),
+    (["--out", ""], "--out"),
+])
+def test_options_that_would_do_nothing_are_refused(tmp_path, args, needle):
+    toml = tmp_path / "lw.toml"
+    toml.write_text(SCEN)
+    r = _fsnn("simulate", str(toml), *args)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr
+
+
+def test_log_weights_without_adaptive_weights_is_refused(tmp_path):
+    toml = tmp_path / "pd.toml"
+    toml.write_text(SCEN.replace('kind = "pd_fsnn"\nn_harmonics = 1\ninputs = ["q_d", "q_d_dot"]', 'kind = "pd"'))
+    r = _fsnn("simulate", str(toml), "--out", str(tmp_path / "o"), "--log-weights")
+    assert r.returncode == 2 and "no adaptive weights" in r.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def _log(path, n=1200):
+    k = np.arange(n)
+    rows = "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in zip(k * 1e-3, np.sin(k * 1e-3)))
+    path.write_text("t_s,qd_m\n" + rows + "\n")
+
+
+@pytest.mark.parametrize("how", ["same-name", "symlink"])
+def test_an_output_never_overwrites_a_file_the_scenario_reads(tmp_path, how):
+    out = tmp_path / "o"
+    out.mkdir()
+    # the scenario's log sits in --out under the name of the run's replay output, or an
+    # output name is a symlink to it
+    log = out / "rp_replay.csv" if how == "same-name" else tmp_path / "log.csv"
+    _log(log)
+    if how == "symlink":
+        os.symlink(log, out / "rp.csv")
+    before = log.read_bytes()
+    toml = tmp_path / "rp.toml"
+    toml.write_text(f"""\
+[plant]
+inertia = 1.0
+[reference]
+kind = "log"
+file = "{log}"
+time = "t_s"
+column = "qd_m"
+[controller]
+kind = "cascade"
+kp = 10.0
+kv = 5.0
+[time]
+duration = 1.0
+step = 0.001
+[replay]
+position = "qd_m"
+""")
+    r = _fsnn("simulate", str(toml), "--out", str(out))
+    assert r.returncode == 2, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and "reference.file" in r.stderr
+    assert log.read_bytes() == before
+    assert sorted(p.name for p in out.iterdir()) == sorted(["rp_replay.csv"] if how == "same-name"
+                                                           else ["rp.csv"])
+
+
+def test_warnings_before_an_error_are_not_printed(tmp_path):
+    # a log with a gap warns (non-uniform time) and its grid is too large: one line only
+    k = np.r_[np.arange(100), 10**9 + np.arange(100)]
+    p = tmp_path / "gap.csv"
+    p.write_text("t_s,d_N\n" + "\n".join(f"{float(a) * 1e-3!r},1.0" for a in k) + "\n")
+    toml = tmp_path / "g.toml"
+    toml.write_text(f"""\
+[plant]
+inertia = 1.0
+[disturbance]
+kind = "log"
+file = "{p}"
+time = "t_s"
+column = "d_N"
+[controller]
+kind = "pd"
+kp = 1.0
+kd = 1.0
+[time]
+duration = 0.05
+step = 0.001
+""")
+    r = _fsnn("simulate", str(toml))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "largest gap" in lines[0], r.stderr
