@@ -46,3 +46,34 @@ def toml_text(d: dict) -> str:
         for k, v in vals.items():
             lines.append(f"{k} = {json.dumps(v)}")
     return "\n".join(lines) + "\n"
+
+
+def fsnn(*args: str, cwd: str | os.PathLike[str] | None = None):  # noqa: ANN201
+    """Run ``fsnn args`` in this process (``fsnn_toolbox.cli.main``), stdout and stderr
+    captured: what ``subprocess.run([... "fsnn", *args], capture_output=True, text=True)``
+    returns, without a new interpreter importing numba and scikit-learn (seconds per call).
+
+    For tests of what a command does; a test of the ``fsnn`` program itself (its start-up,
+    its imports, signals, pipes) starts the real one in a subprocess.
+    """
+    import contextlib
+    import io
+    import subprocess
+    import warnings
+
+    from fsnn_toolbox.cli import main
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.ExitStack() as stack:
+        # the CLI sets its own showwarning; and as in a new interpreter, warnings are shown
+        # (not pytest's filters, which make the toolbox's warnings errors)
+        stack.enter_context(warnings.catch_warnings())
+        warnings.resetwarnings()
+        for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+            warnings.simplefilter("ignore", category)
+        if cwd is not None:
+            stack.enter_context(contextlib.chdir(cwd))
+        stack.enter_context(contextlib.redirect_stdout(out))
+        stack.enter_context(contextlib.redirect_stderr(err))
+        code = main([str(a) for a in args])
+    return subprocess.CompletedProcess(["fsnn", *map(str, args)], code, out.getvalue(), err.getvalue())

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -19,6 +17,7 @@ from fsnn_toolbox.data.units import (
     show_unit,
     unit_from_name,
 )
+from tests._support import fsnn
 from tests.conftest import DATASETS
 
 
@@ -74,7 +73,7 @@ def test_loader_reads_units_from_names_brake_wheel():
 
 
 def _fsnn(*args):
-    return subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", *args], capture_output=True, text=True)
+    return fsnn(*args)  # in process: the commands' output is tested, not the program's start
 
 
 def test_fit_prints_translational_units_for_emps(tmp_path):

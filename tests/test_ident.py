@@ -3,15 +3,13 @@
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from fsnn_toolbox.ident import CoulombViscousOffset, DirectionDependent, compare_log, identify_log
 from fsnn_toolbox.model.resid import resid
+from tests._support import fsnn
 from tests.conftest import DATASETS
 
 # a direction-dependent axis: M = 4 kg, Fv+ = 6, Fc+ = 3, Fv- = 9, Fc- = 5 (N s/m, N)
@@ -38,9 +36,7 @@ def synth(tmp_path_factory):
 
 
 def _fsnn(*args):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
-    return subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", *args], capture_output=True, text=True,
-                          env=env)
+    return fsnn(*args)  # in process: the commands' output is tested, not the program's start
 
 
 # ----------------------------------------------------------------------- baselines (part 5)

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +12,7 @@ from fsnn_toolbox.errors import ParameterError
 from fsnn_toolbox.sim import load_scenario
 from fsnn_toolbox.sim.compensator import compensator_nlsys, fsnn_compensator
 from fsnn_toolbox.sim.pcontrol import plant_nlsys
+from tests._support import fsnn
 
 ct = pytest.importorskip("control")
 
@@ -78,8 +77,7 @@ def user_loop(J_hat: float, B_hat: float, kv: float, lam: float, comp, dt: float
 def _cli_simulate(tmp_path: Path, text: str) -> pd.DataFrame:
     path = tmp_path / "comp.toml"
     path.write_text(text, encoding="utf-8")
-    proc = subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", "simulate", str(path), "--out",
-                           str(tmp_path / "out")], capture_output=True, text=True, cwd=ROOT, timeout=300)
+    proc = fsnn("simulate", path, "--out", tmp_path / "out", cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     return pd.read_csv(tmp_path / "out" / "comp.csv")
 
