@@ -254,3 +254,50 @@ def test_spec_errors_name_the_key(tmp_path: Path) -> None:
     p.write_text(p.read_text().replace("time = 1", "time = 0"))
     with pytest.raises(ConfigError, match="1-based"):
         load_robot_spec(p)
+
+
+def test_joint_compensator_export(linear_arm: tuple[Path, object], tmp_path: Path,
+                                  capsys: pytest.CaptureFixture[str]) -> None:
+    d, model = linear_arm
+    p = tmp_path / "m.json"
+    model.save(p)  # type: ignore[attr-defined]
+    est = model.joint_compensator("j2")  # type: ignore[attr-defined]
+    v = np.linspace(-1.0, 1.0, 41)
+    v = v[np.abs(v) > 0.05]
+    np.testing.assert_allclose(est.predict(np.column_stack([v, v])), model.friction_curve(1, v),  # type: ignore[attr-defined]
+                               atol=1e-9)
+    rc, out, err = _cli(capsys, "robot", "export", str(p), "--joint", "j2", "--out", str(tmp_path / "c"), "--json")
+    assert rc == 0, err
+    assert (tmp_path / "c" / "j2_friction.c").is_file() and "j2_friction_predict" in out
+    rc, out, err = _cli(capsys, "robot", "export", str(p), "--joint", "j9", "--out", str(tmp_path / "c"))
+    assert rc == 2 and "no joint 'j9'" in err and err.count("\n") == 1
+
+
+def test_physical_variant_refused_not_ignored(tmp_path: Path, linear_arm: tuple[Path, object]) -> None:
+    d, _ = linear_arm
+    p = _spec(tmp_path, [(str(d / "a.csv"), 0.0)], extra="[fit]\nphysical = true")
+    with pytest.raises(ConfigError, match="fit.physical = true"):
+        load_robot_spec(p)
+
+
+def test_simulation_window_tracks_a_known_arm(linear_arm: tuple[Path, object]) -> None:
+    """Driven by the logged torque from the logged state, the identified 2R arm stays within a
+    about 10 mrad over 0.5 s; with the rotor inertias scaled by 4 (a wrong model) it does not."""
+    from fsnn_toolbox.robot.simulate import simulate_window
+
+    d, model = linear_arm
+    log = model.read_log(d / "c.csv")  # type: ignore[attr-defined]
+    good = simulate_window(model, log, 300, 50, kind="linear", substeps=5)
+    assert max(good["rms_rad"]) < 1.5e-2
+    bad_model = load_robot_model(_saved(model, d))
+    fit = bad_model.fits["linear"]
+    for i, name in enumerate(bad_model.base.names):
+        fit.theta[i] *= 4.0 if name.endswith("Iyy") else 1.0
+    bad = simulate_window(bad_model, log, 300, 50, kind="linear", substeps=5)
+    assert max(bad["rms_rad"]) > 3 * max(good["rms_rad"])
+
+
+def _saved(model: object, d: Path) -> Path:
+    p = d / "sim_model.json"
+    model.save(p)  # type: ignore[attr-defined]
+    return p
