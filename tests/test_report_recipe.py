@@ -145,8 +145,13 @@ def test_bad_values_elsewhere(tmp_path: Path, csv: Path, old: str, new: str, mes
 
 def test_missing_table_and_bad_toml(tmp_path: Path, csv: Path) -> None:
     p = _write(tmp_path, csv, base=BASE.split("[checks]")[0])
-    with pytest.raises(ConfigError, match=r"the \[checks\] table is required"):
-        load_recipe(p)
+    # no [checks] and no closed loop: an identification-only recipe (issue 24 part 4)
+    assert load_recipe(p).checks is None
+    # a closed loop without [checks]: the design values come from its scenario
+    r = load_recipe(_write(tmp_path, csv, '\n[[closed_loop.run]]\nscenario = "paper_n2"\n',
+                           base=BASE.split("[checks]")[0]))
+    assert r.checks is not None and r.checks.scenario == "paper_n2"
+    p = _write(tmp_path, csv, base=BASE.split("[checks]")[0])
     p.write_text("[report\nname = 1", encoding="utf-8")
     with pytest.raises(ConfigError, match="invalid TOML"):
         load_recipe(p)

@@ -23,7 +23,7 @@ SHIPPED = ROOT / "reports" / "brake_wheel.toml"
 def _fp(y: np.ndarray, y_hat: np.ndarray, n_est: int, j_hat: float = 1.0) -> SimpleNamespace:
     model = SimpleNamespace(linear_coef_=np.array([j_hat]))
     return SimpleNamespace(y=y, y_hat=y_hat, n_estimation=n_est, slip=np.ones(y.shape, bool),
-                           velocity_name="v", stick_velocity=0.01, target_name="tau",
+                           velocity=np.linspace(-1.0, 1.0, y.size), velocity_name="v", stick_velocity=0.01, target_name="tau",
                            result=SimpleNamespace(model=model))
 
 
@@ -90,11 +90,12 @@ def _brake_recipe(folder: Path, *, poor: bool, closed_loop: bool = False) -> Pat
     text = SHIPPED.read_text(encoding="utf-8")
     text = text.replace('path = "../datasets/brake_wheel.csv"',
                         f'path = "{(ROOT / "datasets" / "brake_wheel.csv").as_posix()}"')
+    text = text.replace('replay = "scenarios/', f'replay = "{(ROOT / "reports" / "scenarios").as_posix()}/')
     head, tail = text.split("[closed_loop]", 1)
     if poor:   # 1 harmonic, no jump neuron, transitions kept
         head = head.replace("n_harmonics = 5", "n_harmonics = 1")
         head = "\n".join(ln for ln in head.splitlines()
-                         if not ln.startswith(("jump", "exclude_transitions")))
+                         if not ln.startswith(("jump", "exclude_transitions", "stick_band")))
     head = head.replace("delta_epochs = 15", "delta_epochs = 2")
     if closed_loop:
         text = head + "[closed_loop]\nduration = 4.0\n" + tail.split("\n", 1)[1].replace(
@@ -111,22 +112,34 @@ def test_poor_fit_of_the_brake_wheel_fails_with_exit_3(tmp_path: Path,
     out = tmp_path / "o"
     rc = main(["report", str(_brake_recipe(tmp_path, poor=True)), "--out", str(out), "--format",
                "html", "--quiet", "--json"])
-    d = json.loads(capsys.readouterr().out)
+    cap = capsys.readouterr()
+    d = json.loads(cap.out)
     assert rc == 3 and d["verdict"] == "FAIL"
     assert (out / "brake_wheel.html").is_file()          # written whatever the verdict
     checks = {c["name"]: c for c in d["checks"]}
     assert not checks["fit_quality"]["passed"] and checks["fit_quality"]["value"] < 90
     assert not checks["inertia"]["passed"] and checks["inertia"]["value"] > 20
-    # the shipped identification passes the same two checks on the same log
+    # the checks that look where friction matters name the poor fit too (its J < 0: the
+    # replay's plant cannot be built, a failed simulation)
+    for name in ("stick_band", "low_speed_error", "simulation_fit", "residual_whiteness"):
+        assert not checks[name]["passed"] and not checks[name]["skipped"], checks[name]
+    err = cap.err
+    assert all(n in err for n in ("stick_band", "low_speed_error", "simulation_fit"))
+    assert checks["stick_band"]["value"] > 50
+    # the shipped identification passes them on the same log
     good = {r.name: r for r in run_study(load_recipe(_brake_recipe(tmp_path, poor=False))).verdict_rows}
     assert good["fit_quality"].passed and good["fit_quality"].value > 95
     assert good["inertia"].passed and good["inertia"].value < 2.0
+    assert good["stick_band"].passed and good["stick_band"].value < 1.0
+    assert good["low_speed_error"].passed and good["low_speed_error"].value < 0.06
+    assert good["simulation_fit"].passed and good["simulation_fit"].value > 90
 
 
 def test_brake_wheel_report_lists_the_five_check_kinds(tmp_path: Path) -> None:
     st = run_study(load_recipe(_brake_recipe(tmp_path, poor=False, closed_loop=True)))
     names = [r.name for r in st.verdict_rows]
-    for kind in ("fit_quality", "residual_whiteness", "inertia"):
+    for kind in ("fit_quality", "residual_whiteness", "residual_input_independence", "inertia",
+                 "stick_band", "low_speed_error", "simulation_fit"):
         assert kind in names
     for label in ("PD + FSNN, 17 neurons", "PD + FSNN, 101 neurons", "Regressor adaptive"):
         assert f"{label}: weights_converged" in names

@@ -72,9 +72,14 @@ def run(args: argparse.Namespace) -> int:
         lines = [f"{st.recipe.title}: verdict {st.verdict} "
                  f"({sum(r.passed for r in st.verdict_rows)} of {len(st.verdict_rows)} checks passed)"]
         for r in st.verdict_rows:
-            if not r.passed:
+            # every identification check (it says where friction matters), the others when failed
+            if getattr(r, "skipped", False):
+                lines.append(f"  skip {r.name}: {r.detail}")
+            elif not r.passed:
                 lines.append(f"  FAIL {r.name}: {r.value:.4g} {r.unit} (must be {r.relation} "
                              f"{r.limit:.4g}): {r.detail}")
+            elif r.section == "identification":
+                lines.append(f"  pass {r.name}: {r.value:.4g} {r.unit} ({r.relation} {r.limit:.4g})")
         if out.html:
             lines.append(f"HTML: {out.html}")
         if out.pdf:

@@ -57,6 +57,9 @@ class StickEvents:
         The stuck band used (velocity unit).
     min_stuck : float
         The shortest interval kept, s.
+    stuck_start, stuck_stop : ndarray of int
+        Every stuck interval of at least ``min_stuck`` (those at the log's ends included):
+        the rows :meth:`stuck_mask` marks.
     """
 
     start: NDArray[np.int64]
@@ -66,15 +69,18 @@ class StickEvents:
     held_max: NDArray[np.float64]
     stick_velocity: float
     min_stuck: float
+    stuck_start: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    stuck_stop: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     def __len__(self) -> int:
         """Number of slip onsets."""
         return int(self.start.size)
 
     def stuck_mask(self, n: int) -> NDArray[np.bool_]:
-        """Rows inside a kept stuck interval (of a log of ``n`` rows)."""
+        """Rows inside a stuck interval of at least ``min_stuck`` (of a log of ``n`` rows),
+        those at the log's ends included."""
         m = np.zeros(n, dtype=bool)
-        for a, b in zip(self.start, self.stop):
+        for a, b in zip(self.stuck_start, self.stuck_stop):
             m[a:b] = True
         return m
 
@@ -204,17 +210,16 @@ def stick_events(t: ArrayLike, velocity: ArrayLike, drive: ArrayLike, *,
     stuck = np.abs(vv) < s
     d = np.diff(np.concatenate(([0], stuck.astype(np.int8), [0])))
     a_all, b_all = np.flatnonzero(d == 1), np.flatnonzero(d == -1)
-    keep = (a_all > 0) & (b_all < tt.size)
-    a, b = a_all[keep], b_all[keep]
-    if a.size:
-        dur = tt[b - 1] - tt[a]
-        long = dur >= ms - 1e-12
-        a, b = a[long], b[long]
+    long = (tt[b_all - 1] - tt[a_all] >= ms - 1e-12) if a_all.size else np.zeros(0, dtype=bool)
+    sa, sb = a_all[long], b_all[long]
+    keep = (sa > 0) & (sb < tt.size)
+    a, b = sa[keep], sb[keep]
     direction = np.sign(vv[b]) if a.size else np.zeros(0)
     breakaway = uu[b - 1] if a.size else np.zeros(0)
     held = np.array([dk * np.max(dk * uu[ak:bk]) for ak, bk, dk in zip(a, b, direction)])
     return StickEvents(a.astype(np.int64), b.astype(np.int64), direction.astype(np.float64),
-                       breakaway.astype(np.float64), held.astype(np.float64), float(s), ms)
+                       breakaway.astype(np.float64), held.astype(np.float64), float(s), ms,
+                       sa.astype(np.int64), sb.astype(np.int64))
 
 
 def _mean_ci(x: NDArray[np.float64]) -> tuple[float, tuple[float, float], float]:

@@ -376,6 +376,8 @@ def _fit(b: _Builder, s: Study) -> None:
 # ------------------------------------------------------------------------------ gains
 def _gains(b: _Builder, s: Study) -> None:
     gc = s.gains
+    if gc is None:  # an identification-only recipe
+        return
     a_gain = gc.kv + gc.damping
     bnd = float(gc.eps.eps_bound) + float(gc.disturbance_bound)
     rr = gc.r_bound
@@ -525,7 +527,7 @@ def _closed_loop(b: _Builder, s: Study) -> None:
         a.semilogy(td, np.maximum(ed, 1e-9), lw=0.8, color=_COLORS[i % len(_COLORS)],
                    label=_plain(rp.label))
     _few_log_ticks(a)
-    if math.isfinite(s.gains.e_bound):
+    if s.gains is not None and math.isfinite(s.gains.e_bound):
         a.axhline(s.gains.e_bound, color="k", ls="--", lw=0.8, label="ultimate |e| bound")
     a.set_xlabel("t [s]")
     a.set_ylabel("|e| [rad]")

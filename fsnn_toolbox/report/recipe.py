@@ -303,7 +303,9 @@ class Recipe:
         Seed of everything random (delta-rule shuffling, certificate starts).
     data : DataSpec
     fit : FitSpec
-    checks : ChecksSpec
+    checks : ChecksSpec or None
+        None for an identification-only recipe (no ``[checks]``, no closed-loop run): the
+        verdict then holds the identification checks alone.
     closed_loop : ClosedLoopSpec
     verdict : VerdictSpec
         Limits of the verdict's identification and closed-loop checks.
@@ -330,7 +332,7 @@ class Recipe:
     seed: int
     data: DataSpec
     fit: FitSpec
-    checks: ChecksSpec
+    checks: ChecksSpec | None
     closed_loop: ClosedLoopSpec
     source: Path
     sha256: str = ""
@@ -384,9 +386,12 @@ _R_LOOP_KINDS = ("pd", "inverse_dynamics", "pd_fsnn", "regressor", "exact")
 
 
 def _checks(doc: RecipeFile, d: dict[str, Any], runs: list[RunSpec], dia: _Dialect,
-            base: Path) -> ChecksSpec:
-    """``[checks]``, its design values defaulted to the scenario it checks."""
-    ck = doc.checks.given()
+            base: Path) -> ChecksSpec | None:
+    """``[checks]``, its design values defaulted to the scenario it checks; None for an
+    identification-only recipe (no ``[checks]`` table and no closed-loop run)."""
+    if doc.checks is None and not runs:
+        return None
+    ck = doc.checks.given() if doc.checks is not None else {}
     name = _scenario_ref(dia, "checks", "scenario", ck["scenario"], base) if "scenario" in ck else (
         runs[0].scenario if runs else None)
     notices: list[str] = []

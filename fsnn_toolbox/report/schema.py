@@ -191,7 +191,7 @@ class RecipeFile(Table):
     report: ReportTable
     data: DataTable
     fit: FitTable
-    checks: ChecksTable
+    checks: ChecksTable | None = None
     closed_loop: ClosedLoopTable | None = None
     verdict: VerdictTable | None = None
     robustness: RobustnessTable | None = None

@@ -491,6 +491,8 @@ def _gains(recipe: Recipe, fp: FitPart) -> tuple[Any, Any]:
     from ..design import EpsBound, check_gains, eps_from_residuals, weight_bound
 
     c = recipe.checks
+    if c is None:  # an identification-only recipe
+        return None, None
     for note in c.notices:  # a hand-typed design value that the simulated scenario contradicts
         warnings.warn(note, ScenarioMismatchWarning, stacklevel=2)
     model = fp.result.model
@@ -772,6 +774,8 @@ def _verdict(recipe: Recipe, fp: FitPart, study_gc: Any, runs: list[RunPart],
 
     ax = fp.axis
     # the design stage writes rotational SI units: rewritten for the identified axis
+    if study_gc is None:  # an identification-only recipe: no design, no closed loop
+        return rows
     rows += [VerdictRow("design", c.name, float(c.value), float(c.limit),
                         translate_units(c.unit, ax) if c.unit else c.unit, bool(c.passed),
                         translate_units(c.detail, ax), ">=" if c.name in _AT_LEAST else "<=")
@@ -857,8 +861,9 @@ def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Stu
             t1 = time.perf_counter()
             eps, gc = _gains(recipe, fp)
             seconds["gains"] = time.perf_counter() - t1
-            say(f"gain checks: {'passed' if gc.passed else 'failed: ' + ', '.join(gc.failed)} "
-                f"({seconds['gains']:.1f} s)")
+            say("gain checks: " + ("none (identification only)" if gc is None else
+                                   'passed' if gc.passed else 'failed: ' + ', '.join(gc.failed))
+                + f" ({seconds['gains']:.1f} s)")
         except BaseException:
             pending.cancel()
             raise
