@@ -133,11 +133,22 @@ def _pid_alive(pid: int) -> bool:
     return True
 
 
+def _temp_stem(dest: Path) -> str:
+    """The temporary file's stem: the name itself, or a digest of a name too long to extend
+    (a 255-byte name is valid; ``.<name>.<pid>.XXXXXXXX.tmp`` would not be)."""
+    if len(os.fsencode(dest.name)) <= 200:
+        return dest.name
+    import hashlib
+
+    return "fsnn-" + hashlib.sha256(os.fsencode(dest.name)).hexdigest()[:24]
+
+
 def _remove_stale_temps(dest: Path) -> None:
     """Remove temporary files of ``dest`` left by writers that are no longer running."""
-    pattern = os.path.join(glob.escape(str(dest.parent)), f".{glob.escape(dest.name)}.*.tmp")
+    stem = _temp_stem(dest)
+    pattern = os.path.join(glob.escape(str(dest.parent)), f".{glob.escape(stem)}.*.tmp")
     for tmp in glob.glob(pattern):
-        middle = os.path.basename(tmp)[len(dest.name) + 2:-4]
+        middle = os.path.basename(tmp)[len(stem) + 2:-4]
         pid_text = middle.split(".", 1)[0]
         if not pid_text.isdigit() or int(pid_text) == os.getpid() or _pid_alive(int(pid_text)):
             continue
@@ -217,7 +228,7 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO[A
         raise _os_fail(dest, exc) from None
     _remove_stale_temps(dest)
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{dest.name}.{os.getpid()}.", suffix=".tmp", dir=dest.parent)
+        fd, tmp = tempfile.mkstemp(prefix=f".{_temp_stem(dest)}.{os.getpid()}.", suffix=".tmp", dir=dest.parent)
     except OSError as exc:
         raise _os_fail(dest, exc) from None
     try:

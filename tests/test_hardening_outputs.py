@@ -140,3 +140,69 @@ step = 0.001
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "largest gap" in lines[0], r.stderr
+
+
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGHUP"])
+def test_a_termination_during_a_write_removes_the_temporary_file(tmp_path, signame):
+    import argparse
+    import signal
+
+    from fsnn_toolbox._files import atomic_write
+    from fsnn_toolbox.cli._common import run_command
+
+    dest = tmp_path / "big.csv"
+
+    def work(args):  # noqa: ANN001
+        with atomic_write(dest) as fh:
+            fh.write("t,q\n" * 1000)
+            os.kill(os.getpid(), getattr(signal, signame))
+            fh.write("never\n")
+        return 0
+
+    old = {s: signal.getsignal(s) for s in (signal.SIGTERM, signal.SIGHUP)}
+    try:
+        for s in old:
+            signal.signal(s, signal.SIG_DFL)
+        code = run_command(argparse.Namespace(command="x", _run=work))
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+    assert code == 128 + getattr(signal, signame)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_fifo_as_a_scenario_log_is_read_with_the_silence_limit(tmp_path):
+    import threading
+
+    fifo = tmp_path / "ref.fifo"
+    os.mkfifo(fifo)
+    toml = tmp_path / "f.toml"
+    toml.write_text(f"""\
+[plant]
+inertia = 1.0
+[reference]
+kind = "log"
+file = "{fifo}"
+time = "t_s"
+column = "qd_m"
+[controller]
+kind = "cascade"
+kp = 10.0
+kv = 5.0
+[time]
+duration = 0.5
+step = 0.001
+""")
+    env = dict(os.environ, PYTHONPATH=ROOT, FSNN_STREAM_TIMEOUT="1")
+    # nobody writes: refused after the silence limit, one line
+    r = subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", "simulate", str(toml)], capture_output=True,
+                       text=True, timeout=120, env=env)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and "reference.file" in r.stderr
+    # a writer: the stream is read once and the run succeeds
+    k = np.arange(800)
+    text = "t_s,qd_m\n" + "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in zip(k * 1e-3, np.sin(k * 1e-3))) + "\n"
+    th = threading.Thread(target=lambda: fifo.write_text(text), daemon=True)
+    th.start()
+    r = subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", "simulate", str(toml), "--json"],
+                       capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0, r.stderr

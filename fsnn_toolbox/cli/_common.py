@@ -181,6 +181,30 @@ _USER_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.ENAMETO
                           errno.ELOOP, errno.ENXIO, errno.ENODEV, errno.EACCES, errno.EPERM})
 
 
+class _Terminated(BaseException):
+    """SIGTERM or SIGHUP: unwinds like Ctrl-C, so an atomic write removes its temp file."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _catch_termination() -> None:
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return
+
+    def handler(signum: int, frame: object) -> None:
+        raise _Terminated(signum)
+
+    for name in ("SIGTERM", "SIGHUP"):
+        sig = getattr(signal, name, None)
+        if sig is not None and signal.getsignal(sig) in (signal.SIG_DFL, None):
+            signal.signal(sig, handler)
+
+
 def run_command(args: argparse.Namespace) -> int:
     """Run a parsed subcommand, mapping the toolbox's errors to exit statuses."""
     from .._progress import set_quiet
@@ -194,6 +218,7 @@ def run_command(args: argparse.Namespace) -> int:
 
     warnings.showwarning = _showwarning
     _PENDING.clear()
+    _catch_termination()
     set_quiet(bool(getattr(args, "quiet", False)))
     prog = f"fsnn {args.command}"
     try:
@@ -229,5 +254,9 @@ def run_command(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         sys.stderr.write(f"{prog}: interrupted\n")
         return 130
+    except _Terminated as exc:
+        # the temporary files of an interrupted write were removed on the way out
+        sys.stderr.write(f"{prog}: terminated by signal {exc.signum}\n")
+        return 128 + exc.signum
     finally:
         _PENDING.clear()

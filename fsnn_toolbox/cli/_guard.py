@@ -53,7 +53,8 @@ def guard_outputs(outputs: Iterable[tuple[str, str | os.PathLike[str]]],
     Raises
     ------
     OutputError
-        An output is the same file as an input, or cannot be written.
+        An output is the same file as an input or as another output of a different option,
+        has an empty name, or cannot be written.
     """
     from .._files import check_output_path
     from ..errors import OutputError
@@ -72,6 +73,14 @@ def guard_outputs(outputs: Iterable[tuple[str, str | os.PathLike[str]]],
             orig = original_names(os.fspath(p))
             if orig != os.fspath(p):  # a stream read into a copy: compare with the stream too
                 ins.append((label, orig))
+    outputs = list(outputs)
+    for k, (olabel, out) in enumerate(outputs):
+        if not os.fspath(out).strip():
+            raise OutputError(f"{olabel}: an empty file name")
+        for olabel2, out2 in outputs[:k]:
+            if olabel2 != olabel and same_file(out, out2):
+                raise OutputError(f"{olabel} {os.fspath(out)}: is also the {olabel2} output; "
+                                  "give the two outputs different names")
     for olabel, out in outputs:
         for ilabel, inp in ins:
             if same_file(out, inp):

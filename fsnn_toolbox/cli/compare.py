@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import emit, input_path
+from ._common import emit, input_path, int_in
+
+#: most RK4 sub-steps per sample interval (the work is rows x sub-steps: a bound, not a hang)
+MAX_SUBSTEPS = 10_000
 
 HELP = "simulate a model file on a log (or predict one step) and compare with the measurement"
 DESCRIPTION = (
@@ -28,7 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--position", metavar="COL", help="position column (default the model file's)")
     p.add_argument("--skip", type=int, default=0, metavar="K",
                    help="leave the first K samples out of the figures (default 0)")
-    p.add_argument("--substeps", type=int, default=1, metavar="S",
+    p.add_argument("--substeps", type=int_in("--substeps", 1, MAX_SUBSTEPS), default=1, metavar="S",
                    help="RK4 sub-steps per sample interval (default 1)")
     p.add_argument("-o", "--output", metavar="OUT.csv",
                    help="write the log with simulated_position and simulated_velocity columns")
@@ -71,9 +74,12 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--plot {args.plot}: the figure must be .svg or .png")
     if args.substeps < 1:
         raise ParameterError(f"--substeps must be >= 1, got {args.substeps}")
+    if args.drive is not None and args.mode == "prediction":
+        raise ParameterError("--drive is the simulation's input: it does nothing with --mode prediction "
+                             "(the one-step score uses the model's own inputs)")
     from ._guard import guard_outputs
 
-    outs = [(opt, path) for opt, path in (("-o", args.output), ("--plot", args.plot)) if path]
+    outs = [(opt, path) for opt, path in (("-o", args.output), ("--plot", args.plot)) if path is not None]
     guard_outputs(outs, [("MODEL.json", args.model), ("DATA.csv", args.data)])
     res = compare_log(args.model, args.data, mode=args.mode, drive=args.drive, time=args.time,
                       position=args.position, skip=args.skip, substeps=args.substeps)

@@ -235,6 +235,14 @@ def run(args: argparse.Namespace) -> int:
     args.epochs = 100 if args.epochs is None else args.epochs
     args.seed = 0 if args.seed is None else args.seed
     args.jump_kind = args.jump_kind or "sign"
+    if args.oe_window is not None:
+        if args.criterion != "simulation":
+            raise ParameterError("--oe-window is a setting of --criterion simulation (it does nothing "
+                                 "with --criterion equation)")
+        import math
+
+        if not (math.isfinite(args.oe_window) and args.oe_window > 0):
+            raise ParameterError(f"--oe-window must be a finite number of seconds > 0, got {args.oe_window!r}")
     guard_outputs([("-o", args.output)], [("DATA.csv", args.data)])
 
     if args.oe_max_nfev < 1:

@@ -58,10 +58,22 @@ def run(args: argparse.Namespace) -> int:
         # the same message as build_report, before the recipe is read for the output check
         build_report(args.recipe, out_dir=args.out, formats=formats, progress=say)
     rec = load_recipe(args.recipe)
+    if args.out is None:
+        from .._inputs import original_names
+        from ..errors import ParameterError
+
+        if original_names(str(args.recipe)) != str(args.recipe):
+            # a recipe read from a stream sits in a private copy deleted at exit: no "next to it"
+            raise ParameterError(f"{original_names(str(args.recipe))}: a recipe read from a stream has no "
+                                 "folder to write next to; give --out DIR")
     out_dir = Path(args.out) if args.out is not None else default_out_dir(args.recipe)
+    ins: list[tuple[str, object]] = [("RECIPE.toml", args.recipe), ("[data].path", rec.data.path)]
+    ins += [("[hunting].model", getattr(rec, "hunting_model", None)),
+            ("[robustness].sweep", getattr(rec, "robustness_sweep", None))]
+    for key in ("machine_replay", "machine_twin"):
+        ins += [(f"[machine].{key.split('_')[1]}", p) for _label, p in getattr(rec, key, None) or []]
     guard_outputs([("--out", out_dir / f"{rec.name}.{ext}") for ext in ("html", "pdf")],
-                  [("RECIPE.toml", args.recipe), ("[data].path", rec.data.path)],
-                  folder=("--out", out_dir))
+                  ins, folder=("--out", out_dir))  # type: ignore[arg-type]
     cmd = " ".join(["fsnn", "report", *sys.argv[2:]]) if len(sys.argv) > 1 else None
     out = build_report(args.recipe, out_dir=args.out, formats=formats, progress=say, command=cmd,
                        sweep=args.sweep)

@@ -209,13 +209,24 @@ def load_log_signal(params: dict[str, Any], where: str) -> LogSignalData:
         A missing file or column, a non-numeric cell, too few rows (names the file, the
         column and the row, as the CSV loader does).
     """
+    from .._inputs import regular_input
     from ..data import default_cutoff, derive_signals, load_log
+    from ..errors import FSNNInputError
 
     path = Path(params["file"])
     try:
         st = os.stat(path)
     except OSError:
         raise ConfigError(f"{where}.file: {path}: no such file") from None
+    if not os.path.isfile(path):
+        # a FIFO or a pipe: copied once, with the silence limit of every stream input
+        try:
+            path = regular_input(path)
+        except FSNNInputError as exc:
+            raise ConfigError(f"{where}.file: {exc}") from None
+        if not os.path.isfile(path):
+            raise ConfigError(f"{where}.file: {params['file']}: is not a regular file (a folder?)")
+        st = os.stat(path)
     key = (str(path.resolve()), st.st_mtime_ns, st.st_size,
            *(repr(params.get(k)) for k in LOG_KEYS if k != "file"))
     if key in _CACHE:

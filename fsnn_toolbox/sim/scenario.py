@@ -231,6 +231,14 @@ _BASIS_KEYS = ("kind", "inputs", "domains", "base_frequency", "n_harmonics", "fo
                "stribeck_velocity", "initial_weights")
 
 
+#: controller keys a kind does not use (given, they are refused rather than ignored)
+_IDLE_KEYS = {
+    "cascade": ("kd", "lam", "inertia_estimate", "damping_estimate"),
+    "cascade_fsnn": ("kd", "inertia_estimate", "damping_estimate"),
+    "pid": ("kv", "lam", "gain"),
+}
+
+
 def _same_basis(a: Controller, b: Controller) -> bool:
     return all(getattr(a, k) == getattr(b, k) for k in _BASIS_KEYS)
 
@@ -340,6 +348,11 @@ def _build(d: dict[str, Any], src: str, old: Scenario | None, changed: frozenset
     desc = d.get("description", "")
     if not isinstance(desc, str):
         raise ConfigError(f"{src}: name and description must be strings")
+    if new("controller"):
+        idle = [k for k in _IDLE_KEYS.get(str(ckw.get("kind", "")), ()) if k in _given(doc, "controller")]
+        if idle:
+            raise ConfigError(f"{src}: controller.{idle[0]} does nothing for kind {ckw.get('kind')!r} "
+                              "(remove it)")
     try:
         controller = Controller(**ckw) if new("controller") else old.controller  # type: ignore[union-attr]
         law = WeightLaw(**_given(doc, "law")) if new("law") else old.law  # type: ignore[union-attr]

@@ -190,6 +190,18 @@ class Signal:
             path = Path(base or ".") / path
         out["file"] = str(path.resolve())
         out.setdefault("interpolation", "zoh" if where == "disturbance" else "linear")
+        # keys that would do nothing are refused, not ignored
+        if "acceleration" in out and "velocity" not in out:
+            raise ConfigError(f"{where}.acceleration needs {where}.velocity (without it both derivatives "
+                              "are derived from the column)")
+        if out["interpolation"] == "zoh":
+            idle = [k for k in ("velocity", "acceleration", "cutoff") if k in out]
+            if idle:
+                raise ConfigError(f"{where}.{idle[0]} does nothing for a held signal (interpolation = "
+                                  "\"zoh\": its derivatives are zero); remove it or set interpolation = \"linear\"")
+        if "cutoff" in out and "velocity" in out:
+            raise ConfigError(f"{where}.cutoff does nothing when {where}.velocity is given (the cut-off is "
+                              "for derived derivatives)")
         return cls("log", out, load_log_signal(out, where))
 
     @property
