@@ -6,7 +6,8 @@ nothing hangs; an input is never modified; with 2, no new file appears in the wo
 Prints one line per failure and the counts per command.  Nothing here touches a real
 device node other than reading /dev/zero and /dev/urandom (capped) and writing /dev/full.
 
-    PYTHONPATH=$PWD python benchmarks/hostile_cli.py
+    PYTHONPATH=$PWD python benchmarks/hostile_cli.py            # every case
+    PYTHONPATH=$PWD python benchmarks/hostile_cli.py --round3   # issue 25's cases only
 """
 
 from __future__ import annotations
@@ -137,6 +138,120 @@ def cases(d: Path) -> list[tuple[str, list[str]]]:
     return out
 
 
+def _rehash(doc: dict) -> dict:
+    from fsnn_toolbox.model.modelfile import _digest
+
+    doc["content_sha256"] = _digest(doc)
+    return doc
+
+
+def _sc_log(d: Path, name: str, tables: str) -> str:
+    """A scenario file whose tables are ``tables`` plus a short pd loop."""
+    p = d / f"{name}.toml"
+    p.write_text(f"[plant]\ninertia = 1.0\n{tables}\n[time]\nduration = 0.5\nstep = 0.001\n")
+    return str(p)
+
+
+def round3_files(d: Path) -> None:
+    """Inputs of the issue-25 cases (logged signals, replay, hunting, outputs)."""
+    import numpy as np
+
+    k = np.arange(1200)
+    rows = "\n".join(f"{float(a)!r},{float(b)!r},{float(c)!r}" for a, b, c in
+                     zip(k * 1e-3, np.sin(k * 1e-3), (k // 100) % 2 * 5.0))
+    (d / "sig.csv").write_text("t_s,qd_m,d_N\n" + rows + "\n")
+    (d / "sig_ms.csv").write_text("t_ms,qd_m,d_N\n" + "\n".join(
+        f"{float(a)!r},{float(b)!r},1.0" for a, b in zip(k * 1.0, np.sin(k * 1e-3))) + "\n")
+    (d / "gap.csv").write_text("t_s,qd_m,d_N\n" + "\n".join(
+        f"{float(a)!r},1.0,1.0" for a in np.r_[k[:100] * 1e-3, 1e7 + k[:100] * 1e-3]) + "\n")
+    (d / "cut.csv").write_text("t_s,qd_m,d_N\n" + rows + "\n1.2,0.5\n")
+    (d / "cut_mid.csv").write_text("t_s,qd_m,d_N\n0,0,0\n0.001,0.5\n" + rows + "\n")
+    os.symlink(d / "loop_a.csv", d / "loop_b.csv")
+    os.symlink(d / "loop_b.csv", d / "loop_a.csv")
+    os.mkfifo(d / "sig_fifo")
+    m = json.loads((d / "m.json").read_text())
+    big = dict(m, weights=[1e308] * len(m["weights"]))
+    (d / "m_big.json").write_text(json.dumps(_rehash(big)))
+    spec_list = json.loads((d / "m.json").read_text())
+    spec_list["data"]["spec"] = [1, 2]
+    (d / "m_spec_list.json").write_text(json.dumps(_rehash(spec_list)))
+    spec_str = json.loads((d / "m.json").read_text())
+    spec_str["data"] = "x"
+    (d / "m_data_str.json").write_text(json.dumps(_rehash(spec_str)))
+
+
+def round3_cases(d: Path) -> list[tuple[str, list[str]]]:
+    """The issue-25 hostile cases: logged signals, replay, hunting, outputs, options."""
+    f = {k: str(d / v) for k, v in (("log", "log.csv"), ("m", "m.json"), ("sig", "sig.csv"))}
+    ref = 'kind = "log"\nfile = "{f}"\ntime = "{t}"\ncolumn = "qd_m"'
+    dist = 'kind = "log"\nfile = "{f}"\ntime = "{t}"\ncolumn = "d_N"'
+    casc = '[controller]\nkind = "cascade"\nkp = 10.0\nkv = 5.0'
+    pd = '[controller]\nkind = "pd"\nkv = 1.0\nlam = 1.0'
+    out: list[tuple[str, list[str]]] = []
+    for src, t in (("sig.csv", "t_s"), ("sig_ms.csv", "t_ms"), ("gap.csv", "t_s"), ("cut.csv", "t_s"),
+                   ("cut_mid.csv", "t_s"), ("loop_a.csv", "t_s"), ("sig_fifo", "t_s"), ("missing.csv", "t_s"),
+                   ("sub", "t_s")):
+        fp = str(d / src)
+        for kind, tables in (("ref", f"[reference]\n{ref.format(f=fp, t=t)}\n{casc}"),
+                             ("dist", f"[disturbance]\n{dist.format(f=fp, t=t)}\n{pd}"),
+                             ("dist_offset", f"[disturbance]\n{dist.format(f=fp, t=t)}\noffset = 3.0\ngain = 2.0\n{pd}"),
+                             ("replay", f"[reference]\n{ref.format(f=f['sig'], t='t_s')}\n{casc}\n[replay]\n"
+                                        f'file = "{fp}"\ntime = "{t}"\nforce = "d_N"')):
+            name = f"r3_{kind}_{src.replace('.', '_')}"
+            out.append(("simulate", ["simulate", _sc_log(d, name, tables), "--out", f"{d}/o"]))
+    # replay options
+    for extra in ('skip = 100.0', 'includes_disturbance = "yes"', 'includes_disturbance = true',
+                  'skip = -1.0', 'position = "qd_m"\nincludes_disturbance = false'):
+        tables = f"[reference]\n{ref.format(f=f['sig'], t='t_s')}\n{casc}\n[replay]\nforce = \"d_N\"\n{extra}"
+        out.append(("simulate", ["simulate", _sc_log(d, f"r3_rp_{abs(hash(extra))}", tables)]))
+    # signal keys that do nothing, offsets on every kind
+    for tables in (f"[reference]\n{ref.format(f=f['sig'], t='t_s')}\nacceleration = \"d_N\"\n{casc}",
+                   f"[disturbance]\n{dist.format(f=f['sig'], t='t_s')}\ncutoff = 10.0\n{pd}",
+                   f"[reference]\nkind = \"none\"\noffset = 0.5\n{casc}",
+                   f"[reference]\nkind = \"ramp\"\nrate = 0.1\ngain = 2.0\noffset = 1.0\n{casc}",
+                   f"[reference]\nkind = \"sine\"\namplitude = 1.0\nfrequency = 1.0\n{casc}\nkd = 1.0",
+                   "[reference]\nkind = \"step\"\nvalue = 1.0\n[controller]\nkind = \"pid\"\nkp = 1.0\nkd = 1.0\n"
+                   "ki = 1.0\nkv = 3.0"):
+        out.append(("simulate", ["simulate", _sc_log(d, f"r3_sig_{abs(hash(tables))}", tables)]))
+    # outputs onto the files a scenario reads
+    (d / "o_in").mkdir(exist_ok=True)
+    (d / "o_in" / "r3_clash.csv").write_text((d / "sig.csv").read_text())
+    clash = str(d / "o_in" / "r3_clash.csv")
+    out.append(("simulate", ["simulate", _sc_log(d, "r3_clash", f"[reference]\n{ref.format(f=clash, t='t_s')}\n{casc}"),
+                             "--out", str(d / "o_in")]))
+    out.append(("simulate", ["simulate", _sc_log(d, "r3_lw", f"[reference]\n{ref.format(f=f['sig'], t='t_s')}\n{casc}"),
+                             "--log-weights"]))
+    out.append(("simulate", ["simulate", _sc_log(d, "r3_lw2", f"[reference]\n{ref.format(f=f['sig'], t='t_s')}\n{casc}"),
+                             "--log-weights", "--out", f"{d}/o"]))
+    out.append(("simulate", ["simulate", _sc_log(d, "r3_oe", pd), "--out", ""]))
+    # models: huge weights, a spec that is not a table, a data block that is a string
+    for mf in ("m_big.json", "m_spec_list.json", "m_data_str.json"):
+        out += [("predict", ["predict", str(d / mf), f["log"], "-o", f"{d}/o.csv"]),
+                ("predict", ["predict", str(d / mf), f["log"], "--json"]),
+                ("compare", ["compare", str(d / mf), f["log"], "--mode", "prediction"])]
+    out += [("predict", ["predict", f["m"], f["log"], "-o", ""]),
+            ("predict", ["predict", f["m"], str(d / "loop_a.csv"), "-o", f"{d}/o.csv"]),
+            ("fit", ["fit", str(d / "loop_a.csv"), "--target", "tau", "--input", "q", "-o", f"{d}/o.json"]),
+            ("fit", ["fit", f["log"], "--target", "tau", "--input", "q", "--oe-window", "2", "-o", f"{d}/o.json"]),
+            ("fit", ["fit", f["log"], "--target", "tau", "--input", "q", "--criterion", "simulation",
+                     "--oe-window", "1e308", "-o", f"{d}/o.json"]),
+            ("fit", ["fit", str(d / "cut.csv"), "--target", "d_N", "--input", "qd_m", "-o", f"{d}/o.json"]),
+            ("fit", ["fit", str(d / "cut_mid.csv"), "--target", "d_N", "--input", "qd_m", "-o", f"{d}/o.json"]),
+            ("fit", ["fit", str(d / "sig_ms.csv"), "--target", "d_N", "--input", "velocity", "--time", "t_ms",
+                     "--position", "qd_m", "-o", f"{d}/o.json"]),
+            ("fit", ["fit", f["log"], "--target", "tau", "--input", "q", "-o", str(d / ("y" * 251 + ".json"))]),
+            ("compare", ["compare", f["m"], f["log"], "--substeps", "1000000000"]),
+            ("compare", ["compare", f["m"], f["log"], "--substeps", "99999999999999999999999"]),
+            ("compare", ["compare", f["m"], f["log"], "--mode", "prediction", "--drive", "tau"]),
+            ("compare", ["compare", f["m"], f["log"], "-o", f"{d}/o.svg", "--plot", f"{d}/o.svg"]),
+            ("compare", ["compare", f["m"], f["log"], "-o", ""]),
+            ("hunting", ["hunting", "hunting_lugre_pid", "--model", str(d / "m_big.json"), "--predict-only"]),
+            ("hunting", ["hunting", "hunting_lugre_pid", "--model", str(d / "missing.json"), "--predict-only"]),
+            ("hunting", ["hunting", "hunting_lugre_pid", "--model", str(d / "sig_fifo"), "--predict-only"]),
+            ("hunting", ["hunting", "hunting_lugre_pid", "--duration", "1e308", "--predict-only"])]
+    return out
+
+
 def run_case(argv: list[str], d: Path, protect: dict[str, str]) -> str | None:
     from fsnn_toolbox.cli import main
 
@@ -189,13 +304,20 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
         protect = files(d)
+        round3_files(d)
+        protect["sig"] = str(d / "sig.csv")
         tried: Counter[str] = Counter()
         held: Counter[str] = Counter()
-        for cmd, argv in cases(d):
+        only3 = "--round3" in sys.argv
+        for cmd, argv in ([] if only3 else cases(d)) + [(f"{c} (r3)", a) for c, a in round3_cases(d)]:
             tried[cmd] += 1
             # a writer for the FIFO input cases so that a stream can also succeed
             if str(d / "fifo") in argv and argv[argv.index(str(d / "fifo")) - 1] not in ("-o", "--out"):
                 threading.Thread(target=lambda: (d / "fifo").write_text(LOG), daemon=True).start()
+            if "sig_fifo" in " ".join(argv) and "replay" not in " ".join(argv) and "_dist_" in " ".join(argv):
+                # a writer for one of the FIFO log cases (the others meet silence)
+                threading.Thread(target=lambda: (d / "sig_fifo").write_text((d / "sig.csv").read_text()),
+                                 daemon=True).start()
             bad = run_case(argv, d, protect)
             for p in d.glob("o*"):
                 if p.is_dir():

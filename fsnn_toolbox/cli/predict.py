@@ -29,27 +29,6 @@ def _unit(res) -> str:  # noqa: ANN001
     return show_unit(res.model.units.get(str(res.model.target), ""))
 
 
-def _check_finite(res, args: argparse.Namespace) -> None:  # noqa: ANN001
-    """A finite model on a finite log must predict finite values (never a file of inf)."""
-    import numpy as np
-
-    from ..errors import ModelFileError
-
-    pred = np.asarray(res.frame["prediction"], dtype=float)
-    bad = np.flatnonzero(~np.isfinite(pred))
-    if not bad.size:
-        return
-    i = int(bad[0])
-    spec = dict(res.model.data.get("spec") or {})
-    tcol = spec.get("time")
-    at = ""
-    if tcol and tcol in res.frame:
-        at = f", t = {float(res.frame[tcol].iloc[i]):.6g} s"
-    raise ModelFileError(
-        f"{args.model}: its prediction on {args.data} is not finite ({float(pred[i])!r}) from row {i + 1} of "
-        f"{pred.size}{at} on ({bad.size} rows): the model's weights or coefficients overflow on this log")
-
-
 def run(args: argparse.Namespace) -> int:
     from ..data import write_log
     from ..model.workflow import predict_log
@@ -57,8 +36,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.output is not None:
         guard_outputs([("-o", args.output)], [("MODEL.json", args.model), ("DATA.csv", args.data)])
-    res = predict_log(args.model, args.data)
-    _check_finite(res, args)
+    res = predict_log(args.model, args.data)  # a non-finite prediction is refused there
     if args.output:
         write_log(res.frame, args.output)
     elif not args.json:

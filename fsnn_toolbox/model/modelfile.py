@@ -297,6 +297,13 @@ def model_from_dict(doc: Any, *, source: str = "model file") -> SavedModel:
         )
     except (TypeError, ValueError, AttributeError) as exc:
         raise ModelFileError(f"{source}: key 'fit' is malformed: {exc}") from None
+    for key in ("units", "metrics", "data"):
+        if doc.get(key) is not None and not isinstance(doc[key], dict):
+            raise ModelFileError(f"{source}: key {key!r} must be an object, got {type(doc[key]).__name__}")
+    spec_doc = (doc.get("data") or {}).get("spec")
+    if spec_doc is not None and not isinstance(spec_doc, dict):
+        raise ModelFileError(f"{source}: key 'data.spec' (how the training log was loaded) must be an "
+                             f"object, got {type(spec_doc).__name__}")
     units = dict(doc.get("units") or {})
     axis = doc.get("axis")
     if axis is None and "axis" not in doc:  # a file from before the key: infer it

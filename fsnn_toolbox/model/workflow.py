@@ -563,6 +563,23 @@ class PredictResult:
         }
 
 
+def _require_finite(pred: np.ndarray, model: Any, path: Any, ds: Any, tcol: Any) -> None:
+    """A finite model on a finite log predicts finite values; else bad input naming the first row."""
+    from ..errors import ModelFileError
+
+    bad = np.flatnonzero(~np.isfinite(pred))
+    if not bad.size:
+        return
+    i = int(bad[0])
+    at = ""
+    if isinstance(tcol, str) and tcol in ds.frame:
+        at = f", t = {float(ds.frame[tcol].iloc[i]):.6g} s"
+    label = os.fspath(model) if isinstance(model, (str, os.PathLike)) else "the model"
+    raise ModelFileError(f"{label}: its prediction on {os.fspath(path)} is not finite ({float(pred[i])!r}) from "
+                         f"row {i + 1} of {pred.size}{at} on ({bad.size} rows): the model's weights or "
+                         "coefficients overflow on this log")
+
+
 def predict_log(model: str | os.PathLike[str] | SavedModel, path: str | os.PathLike[str]) -> PredictResult:
     """Apply a saved model to another log, deriving signals the way the model's data was.
 
@@ -590,7 +607,9 @@ def predict_log(model: str | os.PathLike[str] | SavedModel, path: str | os.PathL
     spec["columns"] = need
     ds = Dataset.load_like(spec, path, must_vary=())
     X = ds.matrix(cols)
-    pred = saved.estimator.predict(X)
+    with np.errstate(over="ignore", invalid="ignore"):
+        pred = saved.estimator.predict(X)
+    _require_finite(pred, model, path, ds, spec.get("time"))
     basis = saved.estimator.basis_
     Xb = X[:, : basis.n_inputs]
     lo = np.array([d[0] for d in basis.domain])

@@ -216,8 +216,11 @@ def load_log_signal(params: dict[str, Any], where: str) -> LogSignalData:
     path = Path(params["file"])
     try:
         st = os.stat(path)
-    except OSError:
-        raise ConfigError(f"{where}.file: {path}: no such file") from None
+    except OSError as exc:
+        import errno
+
+        what = "a symlink loop" if exc.errno == errno.ELOOP else "no such file"
+        raise ConfigError(f"{where}.file: {path}: {what}") from None
     if not os.path.isfile(path):
         # a FIFO or a pipe: copied once, with the silence limit of every stream input
         try:
@@ -227,7 +230,7 @@ def load_log_signal(params: dict[str, Any], where: str) -> LogSignalData:
         if not os.path.isfile(path):
             raise ConfigError(f"{where}.file: {params['file']}: is not a regular file (a folder?)")
         st = os.stat(path)
-    key = (str(path.resolve()), st.st_mtime_ns, st.st_size,
+    key = (os.path.realpath(path), st.st_mtime_ns, st.st_size,
            *(repr(params.get(k)) for k in LOG_KEYS if k != "file"))
     if key in _CACHE:
         return _CACHE[key]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -188,7 +189,7 @@ class Signal:
         path = Path(out["file"])
         if not path.is_absolute():
             path = Path(base or ".") / path
-        out["file"] = str(path.resolve())
+        out["file"] = os.path.realpath(path)  # (a symlink loop: the loader names it)
         out.setdefault("interpolation", "zoh" if where == "disturbance" else "linear")
         # keys that would do nothing are refused, not ignored
         if "acceleration" in out and "velocity" not in out:
