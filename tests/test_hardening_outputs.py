@@ -206,3 +206,65 @@ step = 0.001
     r = subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", "simulate", str(toml), "--json"],
                        capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == 0, r.stderr
+
+
+def test_a_sweep_of_a_model_plant_writes_nothing(tmp_path):
+    log = tmp_path / "log.csv"
+    k = np.arange(400)
+    v = np.sin(k * 0.02)
+    log.write_text("t_s,v_m_s,a_m_s2,f_N\n" + "\n".join(
+        f"{float(a)!r},{float(b)!r},{float(c)!r},{float(2 * c + 0.5 * b + np.sign(b))!r}"
+        for a, b, c in zip(k * 1e-2, v, np.cos(k * 0.02) * 2.0)) + "\n")
+    r = _fsnn("fit", str(log), "--target", "f_N", "--input", "v_m_s", "--linear", "a_m_s2", "--harmonics", "2",
+              "-o", str(tmp_path / "m.json"))
+    assert r.returncode == 0, r.stderr
+    (tmp_path / "s.toml").write_text(f'[plant]\nmodel = "{tmp_path / "m.json"}"\n[reference]\nkind = "sine"\n'
+                                     'amplitude = 0.1\nfrequency = 1.0\n[controller]\nkind = "pd"\nkv = 1.0\n'
+                                     'lam = 1.0\n[time]\nduration = 0.5\nstep = 0.001\n')
+    (tmp_path / "w.toml").write_text(f'[sweep]\nname = "w"\nscenario = "{tmp_path / "s.toml"}"\n'
+                                     '[grid]\n"controller.kv" = [1.0, 2.0]\n')
+    r = _fsnn("sweep", str(tmp_path / "w.toml"), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "model plant" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o" / "w").exists()
+
+
+def _velocity_model(tmp_path, weights=None):
+    import json
+
+    from fsnn_toolbox.model.modelfile import _digest
+
+    log = tmp_path / "v.csv"
+    k = np.arange(400)
+    v = np.sin(k * 0.02)
+    log.write_text("t_s,velocity,a,f_N\n" + "\n".join(
+        f"{float(a)!r},{float(b)!r},{float(c)!r},{float(2 * c + 0.5 * b + np.sign(b))!r}"
+        for a, b, c in zip(k * 1e-2, v, np.cos(k * 0.02) * 2.0)) + "\n")
+    m = tmp_path / "mv.json"
+    r = _fsnn("fit", str(log), "--target", "f_N", "--input", "velocity", "--linear", "a", "--harmonics", "2",
+              "--jump", "velocity", "-o", str(m))
+    assert r.returncode == 0, r.stderr
+    if weights is not None:
+        d = json.loads(m.read_text())
+        d["weights"] = [weights] * len(d["weights"])
+        d["content_sha256"] = _digest(d)
+        m.write_text(json.dumps(d))
+    return m
+
+
+@pytest.mark.parametrize("w, needle", [(0.0, "friction is zero"), (1e300, "not finite numbers")])
+def test_hunting_predictions_of_a_degenerate_model_say_nothing_to_predict(tmp_path, w, needle):
+    m = _velocity_model(tmp_path, w)
+    r = _fsnn("hunting", "hunting_lugre_pid", "--model", str(m), "--predict-only")
+    assert r.returncode == 0, r.stderr
+    assert needle in r.stdout and "no prediction" in r.stdout
+
+
+def test_hunting_reads_its_model_from_a_stream_and_prints_progress(tmp_path):
+    m = _velocity_model(tmp_path)
+    env = dict(os.environ, PYTHONPATH=ROOT, FSNN_PROGRESS="1")
+    with open(m, "rb") as fh:
+        r = subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", "hunting", "hunting_lugre_pid", "--model",
+                            "/dev/stdin", "--duration", "20"], stdin=fh, capture_output=True, text=True,
+                           timeout=600, env=env)
+    assert r.returncode == 0, r.stderr
+    assert "fitted model" in r.stdout and "fsnn hunting hunting_lugre_pid: simulating 20 s" in r.stderr

@@ -48,8 +48,28 @@ def run(args: argparse.Namespace) -> int:
         if v is not None and not (math.isfinite(v) and v > 0):
             raise ConfigError(f"--{opt} must be a finite number > 0, got {v!r}")
     sc = load_scenario(name)
+    from .._progress import say
+    from ._common import compile_notice
+
+    if not args.predict_only:
+        compile_notice("sim")
+
+    import os
+    import time
+
+    t0 = time.perf_counter()
+    after = 0.0 if os.environ.get("FSNN_PROGRESS") == "1" else float(os.environ.get("FSNN_PROGRESS_AFTER", 2.0))
+
+    def on_run(d: float) -> None:
+        # as every progress line: from the start with FSNN_PROGRESS=1, else once the command
+        # has lasted FSNN_PROGRESS_AFTER seconds (short runs print nothing)
+        if os.environ.get("FSNN_PROGRESS") != "0" and time.perf_counter() - t0 >= after:
+            say(f"fsnn hunting {sc.name}: simulating {d:g} s ({time.perf_counter() - t0:.1f} s elapsed; "
+                "lengthened while the slip onsets do not repeat)")
+
     chk = hunting_check(sc, model_file=args.model, velocity_input=args.velocity_input,
-                        duration=args.duration, transient_s=args.transient, simulate=not args.predict_only)
+                        duration=args.duration, transient_s=args.transient, simulate=not args.predict_only,
+                        progress=on_run)
     payload = {"scenario": sc.name, **chk.to_dict()}
 
     def human() -> str:

@@ -81,6 +81,14 @@ def run(args: argparse.Namespace) -> int:
 
     # bad input is one stderr line: the size limits are checked before the compile notice
     check_sweep_size(spec, allow_long=args.allow_long)
+    if spec.n_runs:
+        from ..errors import ConfigError
+
+        first = spec.scenario_for(spec.run_values(0, 1), 0)
+        if getattr(first.plant, "model_info", None) is not None:
+            # refused before the sweep's folder is written (the batch would refuse it later)
+            raise ConfigError(f"sweep: run {first.name!r} has a model plant (plant.model), which the sweep's "
+                              "batch does not run; simulate it with fsnn simulate")
     if args.scheduler in (None, "local"):  # a remote scheduler's workers compile there
         compile_notice("sweep")
     bars: list = []

@@ -519,7 +519,7 @@ class HuntingCheck:
 
 def hunting_check(scenario: Any, *, model_file: str | Path | None = None, velocity_input: str | None = None,
                   simulate: bool = True, duration: float | None = None,
-                  transient_s: float | None = None) -> HuntingCheck:
+                  transient_s: float | None = None, progress: Any = None) -> HuntingCheck:
     """Simulate a loop past its transient and set the predictions beside it.
 
     Parameters
@@ -536,6 +536,8 @@ def hunting_check(scenario: Any, *, model_file: str | Path | None = None, veloci
         Run the simulation too (default); False gives the predictions alone.
     duration, transient_s : float, optional
         Passed to :func:`fsnn_toolbox.sim.hunting.hunting`.
+    progress : callable, optional
+        Passed to :func:`fsnn_toolbox.sim.hunting.hunting` (called with each run's length).
 
     Returns
     -------
@@ -544,7 +546,7 @@ def hunting_check(scenario: Any, *, model_file: str | Path | None = None, veloci
     from ..sim.hunting import hunting
 
     notes: list[str] = []
-    sim = hunting(scenario, duration=duration, transient_s=transient_s)[0] if simulate else None
+    sim = hunting(scenario, duration=duration, transient_s=transient_s, progress=progress)[0] if simulate else None
     pl = scenario.plant
     ctrl = scenario.controller
     ref = scenario.reference
@@ -561,6 +563,14 @@ def hunting_check(scenario: Any, *, model_file: str | Path | None = None, veloci
         source = (f"fitted model {model_file}: F(0-) = {band[0]:.4g}, F(0+) = {band[1]:.4g}, kinetic "
                   f"{kin[0]:.4g} / {kin[1]:.4g} and viscous {fv:.4g} (fitted over {mb['slip_velocity']:.4g} "
                   f"<= |v| <= {3 * mb['slip_velocity']:.4g}), with the scenario's J and B")
+        levels = [*band, *kin, fv]
+        if not all(math.isfinite(x) and abs(x) < 1e100 for x in levels):
+            notes.append("the fitted model's friction levels are not finite numbers of a usable size: "
+                         "nothing to predict")
+            curve = band = kin = None
+        elif max(abs(x) for x in levels) == 0.0:
+            notes.append("the fitted model's friction is zero near v = 0: nothing to predict")
+            curve = band = kin = None
     else:
         fr = pl.effective_friction
         if fr is None:

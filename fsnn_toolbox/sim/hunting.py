@@ -237,7 +237,8 @@ def characterise_hunting(t: Any, q: Any, v: Any, *, velocity_threshold: float | 
 
 def hunting(scenario: Scenario, *, duration: float | None = None, transient_s: float | None = None,
             tol: float = 0.01, max_duration: float | None = None,
-            velocity_threshold: float | None = None) -> tuple[HuntingResult, Any]:
+            velocity_threshold: float | None = None,
+            progress: Any = None) -> tuple[HuntingResult, Any]:
     """Run a scenario past its transient and characterise its steady state.
 
     The run is lengthened (doubled, up to ``max_duration``) while the axis still hunts but
@@ -260,6 +261,8 @@ def hunting(scenario: Scenario, *, duration: float | None = None, transient_s: f
         Longest run, s (default 8 times the first).
     velocity_threshold : float, optional
         Stuck below this ``|q'|`` (default 1 % of the run's largest).
+    progress : callable, optional
+        Called with each run's length (s) before it starts.
 
     Returns
     -------
@@ -284,6 +287,8 @@ def hunting(scenario: Scenario, *, duration: float | None = None, transient_s: f
     d = d0
     while True:
         sc = scenario if d == scenario.time.duration else scenario.with_overrides({"time.duration": d})
+        if progress is not None:
+            progress(d)
         res = simulate(sc)
         hr = characterise_hunting(res.t, res["q"], res["q_dot"], transient_s=transient_s, tol=tol,
                                   velocity_threshold=velocity_threshold)
