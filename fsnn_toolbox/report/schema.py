@@ -81,10 +81,21 @@ class FitTable(Table):
     exclude_below: Pos = None
     exclude_transitions: Pos = None
     stick_velocity: Pos = None
+    stick_band: Annotated[str, OneOf(("events",))] | None = Field(
+        None, description="'events': the two-stage fit, the static band from the breakaway events")
+    min_stuck: Pos = None
     learning_rate_fraction: float | None = Field(None, gt=0, le=1, allow_inf_nan=False,
                                                  description="a finite number > 0 and <= 1")
     delta_epochs: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")
     baselines: ColumnNames = None
+    shape: Annotated[str | dict[str, Any] | None, Field(
+        description='a shape string ("physical", "dissipative,monotone-from=0.02") or a table of '
+                    'ShapeSpec keys')] = None
+    smoothness: NonNeg = None
+    select: Annotated[dict[str, str] | None, Field(
+        description='a table of name = "values" (harmonics = "3..12", ridge = "0,0.1,1")')] = None
+    validation_logs: Annotated[list[Annotated[str, Field(min_length=1)]] | None, Field(
+        description="a list of other logs (paths relative to the recipe) to score the fit on")] = None
 
 
 class ChecksTable(Table):
@@ -146,6 +157,14 @@ class VerdictTable(Table):
     whiteness_lags: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")
     inertia_tolerance: Pos = None
     improvement_factor: Pos = None
+    whiteness_decimation: int | None = Field(None, ge=1, le=10000,
+                                             description="an integer in [1, 10000]")
+    stick_band_tolerance: Pos = None
+    low_speed_velocity: Pos = None
+    low_speed_max: Pos = None
+    simulation_fit_min: float | None = Field(None, le=100, allow_inf_nan=False,
+                                             description="a finite number <= 100")
+    replay: Str = None
 
 
 class RobustnessTable(Table):
