@@ -34,9 +34,9 @@ def run(args: argparse.Namespace) -> int:
     from ..model.workflow import predict_log
     from ._guard import guard_outputs
 
-    if args.output:
+    if args.output is not None:
         guard_outputs([("-o", args.output)], [("MODEL.json", args.model), ("DATA.csv", args.data)])
-    res = predict_log(args.model, args.data)
+    res = predict_log(args.model, args.data)  # a non-finite prediction is refused there
     if args.output:
         write_log(res.frame, args.output)
     elif not args.json:
