@@ -119,7 +119,7 @@ def part1(harmonics, max_nfev, log=LOG, valid_fraction=0.2, label="held-back las
         ratio = f"{f.rmse / r['dd'].rmse:7.2f}" if f is not None else f"{'-':>7}"
         print(f"  {r['n']:>2} {r['crit']:<10} {r['shape']:<8} {r['hp'].get('ridge', 0):>6g} "
               f"{r['hp'].get('smoothness', 0):>7g} {fm} {1e3 * r['dd'].rmse:6.3f} {ratio} "
-              f"{r['slope']:>24.1f} {r['seconds']:>6.1f}  {r['active']}")
+              f"{r['slope']:>24.3g} {r['seconds']:>6.1f}  {r['active']}")
     return rows
 
 

@@ -195,6 +195,8 @@ class FSNNRegressor(RegressorMixin, BaseEstimator):
     lstsq_info_: LstsqInfo | None
     learning_rate_: float | None
     jump_effect_: dict[str, float] | None
+    shape_info_: Any
+    constraints_: Any
     loss_history_: list[float]
     n_iter_: int
 

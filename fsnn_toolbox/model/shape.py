@@ -384,7 +384,16 @@ class ShapeConstraints:
                                 np.r_[self.grid, other.grid])
 
     def slack(self, w: np.ndarray) -> np.ndarray:
-        """``G w - h`` (>= 0 where satisfied)."""
+        """``G w - h`` (>= 0 where satisfied).
+
+        Parameters
+        ----------
+        w : ndarray, shape (n_columns,)
+
+        Returns
+        -------
+        ndarray, shape (n_rows,)
+        """
         return self.G @ np.asarray(w, dtype=float) - self.h
 
     def active(self, w: np.ndarray, rtol: float = 1e-7) -> dict[str, int]:
@@ -409,7 +418,16 @@ class ShapeConstraints:
         return out
 
     def violation(self, w: np.ndarray) -> float:
-        """Largest violation, relative to each row's scale ``|G| |w| + |h|`` (0 when feasible)."""
+        """Largest violation, relative to ``max_i ||G_i|| ||w|| + max |h|`` (0 when feasible).
+
+        Parameters
+        ----------
+        w : ndarray, shape (n_columns,)
+
+        Returns
+        -------
+        float
+        """
         w = np.asarray(w, dtype=float)
         scale = self._scale(w)
         v = 0.0
@@ -440,11 +458,11 @@ def _check_one_input(basis: Any) -> tuple[float, float]:
 
 def _grid(basis: Any, spec: ShapeSpec) -> np.ndarray:
     lo, hi = _check_one_input(basis)
-    pts = [np.linspace(lo, hi, spec.grid), [0.0]]
+    pts: list[np.ndarray] = [np.linspace(lo, hi, spec.grid), np.zeros(1)]
     for v in (spec.stick_band, spec.monotone_from):
         if v:
-            pts.append([-v, v])
-    g = np.unique(np.concatenate(pts))
+            pts.append(np.array([-v, v]))
+    g: np.ndarray = np.unique(np.concatenate(pts))
     return g[(g >= lo) & (g <= hi)]
 
 
@@ -491,8 +509,8 @@ def shape_constraints(basis: Any, spec: ShapeSpec | Mapping[str, Any] | str, *,
 
     band = sp.stick_band
     if sp.dissipative:
-        for k in np.flatnonzero((np.abs(v) >= band) & (v != 0)):
-            add(np.sign(v[k]) * P[k], 0.0, "dissipative")
+        for i in np.flatnonzero((np.abs(v) >= band) & (v != 0)):
+            add(np.sign(v[i]) * P[i], 0.0, "dissipative")
     width = hi - lo
     edge = sp.edge_fraction * width
 
