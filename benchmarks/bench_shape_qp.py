@@ -7,7 +7,7 @@ harmonics, a jump neuron, the mass beside the FSNN, the default 1001-point grid)
 estimation part of ``datasets/DATA_EMPS.csv``.  Each solver gets the same normal equations and
 constraints; the table gives its median wall time over ``--repeat`` solves, the objective
 against qpOASES's and the largest constraint violation.  SciPy's ``trust-constr`` runs once
-(it takes seconds to minutes).
+(on the 3001-row problem it had not finished after 13 minutes: ``--no-trust-constr``).
 """
 
 from __future__ import annotations
@@ -26,6 +26,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--no-scipy", action="store_true")
+    ap.add_argument("--no-trust-constr", action="store_true", help="SLSQP only (trust-constr took > 13 min)")
+    ap.add_argument("--harmonics", type=int, nargs="+", default=[5, 10])
     a = ap.parse_args()
     from scipy.optimize import LinearConstraint, minimize
 
@@ -40,7 +42,7 @@ def main():
     print(f"shaped QP benchmark; load average {os.getloadavg()[0]:.2f}")
     print(f"  {'N':>3} {'weights':>7} {'rows':>5} {'solver':<13} {'median s':>9} {'objective - qpOASES':>20} "
           f"{'violation':>10}")
-    for n in (5, 10):
+    for n in a.harmonics:
         m = FSNNRegressor(n, jump=[0], n_linear=1, shape="physical", period_fraction=0.5).fit(X, y)
         c = m.constraints_
         gram, rhs = m._ne.full_gram(), m._ne.rhs
@@ -60,7 +62,7 @@ def main():
                   f"{obj(w) - ref:>20.3g} {c.violation(w):>10.2g}")
         if a.no_scipy:
             continue
-        for method in ("SLSQP", "trust-constr"):
+        for method in ("SLSQP",) if a.no_trust_constr else ("SLSQP", "trust-constr"):
             d = np.sqrt(np.diag(gram))
             gs, bs = gram / np.outer(d, d), rhs / d
             Gs, Es = c.G / d, c.E / d

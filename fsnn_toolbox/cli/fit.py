@@ -117,6 +117,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "edge-slope=S, edge-fraction=X, stick-band=V, odd, independent, bias (keep the bias neuron), "
         "grid=K; least squares becomes a QP (CasADi qpOASES), the delta rule is projected",
     )
+    p.add_argument("--period-fraction", type=finite_float, default=None, metavar="X",
+                   help="share of the base period the domain spans, in (0, 1] (default 0.9; at 0.5 the "
+                   "first harmonic is monotone over the domain)")
     p.add_argument("--smoothness", type=finite_float, default=0.0, metavar="A",
                    help="curvature penalty A n mean((W^2 f'')^2) on the friction curve (least squares; "
                    "default 0): an alternative to cutting harmonics")
@@ -275,6 +278,10 @@ def _shape_kwargs(args: argparse.Namespace) -> dict:
     from ..model.shape import ShapeSpec
 
     out: dict = {}
+    if args.period_fraction is not None:
+        if not 0 < args.period_fraction <= 1:
+            raise ParameterError(f"--period-fraction must be in (0, 1], got {args.period_fraction}")
+        out["period_fraction"] = float(args.period_fraction)
     if args.shape is not None:
         if len(args.inputs) != 1:
             raise ParameterError(f"--shape needs one --input (the velocity), got {len(args.inputs)}")

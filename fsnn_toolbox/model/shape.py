@@ -32,11 +32,11 @@ columns: other columns (a mass, rigid-body parameters of a robot arm) stay free.
 :func:`project_weights` projects a weight vector onto the same polyhedron (the projected
 delta rule).
 
-Why CasADi rather than scipy: on the EMPS problem (23 weights, 1200 constraint rows)
-qpOASES solves in milliseconds and exactly at the active set, while scipy's
-``trust-constr`` takes seconds and SLSQP is slower and less accurate
-(``benchmarks/bench_shape_qp.py`` measures it; scipy remains the independent check in
-the tests).
+Why CasADi rather than scipy (``benchmarks/bench_shape_qp.py``, the EMPS problem with 3001
+rows): qpOASES solved 13 weights in 0.03 s and 23 in 0.55 s, exactly at the active set;
+SciPy's SLSQP took 0.7 s and 8 s and missed the optimum at 23 weights; ``trust-constr`` had
+not finished after 13 minutes; OSQP failed at 23 weights.  SciPy remains the independent check
+in the tests.
 """
 
 from __future__ import annotations
@@ -766,8 +766,25 @@ def solve_shaped_normal(gram: np.ndarray, rhs: np.ndarray, constraints: ShapeCon
     uba = np.r_[np.full(c.n_rows, np.inf), c.e]
     t0 = _time.perf_counter()
     xs, status, ok = _conic(Hs, gs, A, lba, uba, solver)
-    dt = _time.perf_counter() - t0
     w = xs / d
+    if not (ok and np.all(np.isfinite(w)) and c.violation(w) <= 1e-6):
+        # measured (benchmarks/bench_shape_qp.py): OSQP can stop far from the solution on an
+        # ill-conditioned problem where qpOASES does not; try the other solver once
+        other = next(x for x in QP_SOLVERS if x != solver)
+        xs2, status2, ok2 = _conic(Hs, gs, A, lba, uba, other)
+        w2 = xs2 / d
+        if ok2 and np.all(np.isfinite(w2)) and c.violation(w2) <= 1e-6:
+            w, status, ok, solver = w2, f"{status2} ({solver} failed: {status})", True, other
+        else:
+            import warnings
+
+            from ..errors import IllConditionedWarning
+
+            warnings.warn(f"the shaped least-squares QP did not converge ({solver}: {status}; {other}: "
+                          f"{status2}); the weights violate the constraints by up to {c.violation(w):.3g} "
+                          "(relative): use a ridge penalty or fewer harmonics", IllConditionedWarning,
+                          stacklevel=2)
+    dt = _time.perf_counter() - t0
     act = c.active(w, rtol=1e-6) if c.n_rows else {}
     info = ShapedInfo(solver=solver, status=status, success=ok, n_rows=c.n_rows, n_equalities=c.n_equalities,
                       active=act, n_active=int(sum(act.values())), violation=c.violation(w), seconds=dt,
