@@ -237,6 +237,9 @@ def _human(ident, selected=None, validation=None, *, out: str) -> str:  # noqa: 
             lines.append("  " + info.summary()
                          + (" (least-squares fit, before the simulation refinement)"
                             if ident.criterion == "simulation" else ""))
+    od = _outside(res)
+    lines.append(f"  outside the fitted domain (edge value held): estimation {100 * od['estimation']:.3g} %, "
+                 f"validation {100 * od['validation']:.3g} % of samples")
     if selected is not None:
         lines.append("  " + selected.summary())
     for row in validation or []:
@@ -252,6 +255,16 @@ def _human(ident, selected=None, validation=None, *, out: str) -> str:  # noqa: 
         lines.append(f"  solved by {d['lstsq']['solver']}: minimum-norm weights in the "
                      f"{d['lstsq']['rank']} determined directions")
     return "\n".join(lines)
+
+
+def _outside(fit) -> dict:  # noqa: ANN001
+    """Share of the estimation and validation samples outside the basis domain."""
+    from ..ident.compare import outside_share
+
+    X = fit.dataset.matrix(fit.columns)
+    n = fit.n_estimation
+    b = fit.model.basis_
+    return {"estimation": outside_share(b, X[:n]), "validation": outside_share(b, X[n:])}
 
 
 def _select(args: argparse.Namespace, shape_kw: dict):  # noqa: ANN202
@@ -384,6 +397,7 @@ def run(args: argparse.Namespace) -> int:
 
         validation = validate_on_logs(model_from_dict(res.fit.document, source=str(args.output)), args.validate)
     payload["validation_logs"] = validation
+    payload["outside_domain_fraction"] = _outside(res.fit)
     ident_info = (res, selected, validation)
     emit(args, payload, lambda: _human(*ident_info, out=args.output))
     return 0

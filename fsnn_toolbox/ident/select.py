@@ -121,7 +121,8 @@ class SelectResult:
 
     def summary(self) -> str:
         """One line: the choice and its score."""
-        row = next(r for r in self.table if all(r[k] == v for k, v in self.best.items()))
+        back = {v: k for k, v in SELECTABLE.items()}
+        row = next(r for r in self.table if all(r[back[k]] == v for k, v in self.best.items()))
         return (f"selected {', '.join(f'{k}={v:g}' for k, v in self.best.items())} by {self.n_folds}-fold blocked "
                 f"cross-validation on the estimation part ({self.criterion} error {row['score']:.4g} {self.unit}; "
                 f"{len(self.table)} candidates)")
