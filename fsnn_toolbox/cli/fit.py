@@ -174,6 +174,7 @@ def _human(ident, out: str) -> str:  # noqa: ANN001
         lines.append(f"  linear term {name}: {coef:.6g} {show_unit(un['linear_coefficients'].get(name, ''))}")
     hdr = (f"  {'part':<11}{'n':>8}{'RMSE [' + tu + ']':>16}{'FIT %':>9}{'R2':>9}{'rel.err %':>11}"
            f"{'max|err| [' + tu + ']':>18}")
+    lines.append("  one step, all samples of each part:")
     lines.append(hdr)
     for part in ("estimation", "validation"):
         m = d["metrics"][part]

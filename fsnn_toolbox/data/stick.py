@@ -76,6 +76,22 @@ class StickEvents:
         """Number of slip onsets."""
         return int(self.start.size)
 
+    def select(self, keep: ArrayLike) -> StickEvents:
+        """The events where ``keep`` (one bool per event) is true; the stuck intervals stay.
+
+        Parameters
+        ----------
+        keep : array_like of bool
+
+        Returns
+        -------
+        StickEvents
+        """
+        k = np.asarray(keep, dtype=bool)
+        return StickEvents(self.start[k], self.stop[k], self.direction[k], self.breakaway[k],
+                           self.held_max[k], self.stick_velocity, self.min_stuck,
+                           self.stuck_start, self.stuck_stop)
+
     def stuck_mask(self, n: int) -> NDArray[np.bool_]:
         """Rows inside a stuck interval of at least ``min_stuck`` (of a log of ``n`` rows),
         those at the log's ends included."""

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -601,15 +602,18 @@ def _friction_stage(full: Dataset, stage1: FSNNRegressor, path: Any, *, target: 
     ev = stick_events(full.column(full.time), full.column(column), drive,
                       stick_velocity=stick_velocity,
                       min_stuck=MIN_STUCK_S if min_stuck is None else min_stuck)
-    band = static_band_from_events(ev)
-    if not band.complete:
-        raise DatasetError(
-            f"{path}: stick_band='events' needs at least two slip onsets in each direction; found "
-            f"{band.n_plus} positive and {band.n_minus} negative (stuck: |{column}| < "
-            f"{ev.stick_velocity:.4g} for at least {ev.min_stuck:g} s)")
     stuck = ev.stuck_mask(len(full))
     ds = full._replace(full.frame.loc[~stuck], n_excluded=full.n_excluded + int(np.count_nonzero(stuck)))
     est, val = ds.split(valid_fraction)
+    # the band from the estimation part's events only: the validation part's judge it
+    t_full = full.column(full.time)
+    t_end = float(est.column(full.time)[-1]) if len(est) else -math.inf
+    band = static_band_from_events(ev.select(t_full[ev.stop] <= t_end))
+    if not band.complete:
+        raise DatasetError(
+            f"{path}: stick_band='events' needs at least two slip onsets in each direction in the "
+            f"estimation part; found {band.n_plus} positive and {band.n_minus} negative (stuck: "
+            f"|{column}| < {ev.stick_velocity:.4g} for at least {ev.min_stuck:g} s)")
     cols = inputs + linear
     n_in = len(inputs)
     coef = np.asarray(stage1.linear_coef_, dtype=float)

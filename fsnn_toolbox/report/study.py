@@ -715,9 +715,17 @@ def identification_evidence(recipe: Recipe, fp: FitPart, ident: IdentPart | None
     elif ev["model_band"] is None:
         ev["events_why"] = "the model is not a function of the velocity alone"
     else:
-        band = static_band_from_events(stick_events(
+        allev = stick_events(
             t_full, full.column(fit_v), full.column(f.target), stick_velocity=f.stick_velocity,
-            **({"min_stuck": f.min_stuck} if f.min_stuck is not None else {})))
+            **({"min_stuck": f.min_stuck} if f.min_stuck is not None else {}))
+        # judged on the validation part's events (the two-stage fit takes its band from the
+        # estimation part's); all the log's events when the validation part has too few
+        t_end = float(fp.t[fp.n_estimation - 1]) if fp.n_estimation else -math.inf
+        band = static_band_from_events(allev.select(t_full[allev.stop] > t_end))
+        ev["events_part"] = "validation"
+        if not band.complete:
+            band = static_band_from_events(allev)
+            ev["events_part"] = "all (the validation part has fewer than two per side)"
         if band.complete:
             ev["events"] = band
         else:
@@ -839,13 +847,14 @@ def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Stu
                 t1 = time.perf_counter()
                 ident = _ident(recipe, fp)  # the (simulated) log still exists here
                 seconds["simulation_error"] = time.perf_counter() - t1
-            sim_msg = ("simulation error: " + (f"FIT {ident.compare.metrics.fit_percent:.1f} %, RMSE "
+            sim_msg = ("simulation error: " + (f"free-run simulation FIT of the position (all samples) "
+                                        f"{ident.compare.metrics.fit_percent:.1f} %, RMSE "
                                         f"{ident.compare.metrics.rmse:.4g} "
                                         f"{ident.compare.units.get('output') or 'unknown unit'}"
                                         if ident.compare is not None else ident.compare_note)
                 + f" ({seconds['simulation_error']:.1f} s)")
             idf = fp.result.identifiability
-            say(f"fit: {fp.result.model.basis_.n_neurons} neurons, validation FIT "
+            say(f"fit: {fp.result.model.basis_.n_neurons} neurons, one-step FIT on all validation samples "
                 f"{fp.result.validation.fit_percent if fp.result.validation else math.nan:.1f} % "
                 + ("" if idf is None or idf.determined else
                    f"(the data determines {idf.dimension} of {idf.n_parameters} weight "

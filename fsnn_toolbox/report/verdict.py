@@ -378,6 +378,7 @@ def identification_rows(recipe: Any, fp: Any, evidence: dict[str, Any] | None = 
     unit = fp.target_unit
     if ev.get("events") is not None and ev.get("model_band") is not None:
         rows.append(stick_band_row(ev["model_band"], ev["events"], vs.stick_band_tolerance, unit))
+        rows[-1].detail += f"; events of the {ev.get('events_part', 'whole log')} part"
     else:
         rows.append(skipped_row(sec, "stick_band", 100.0 * vs.stick_band_tolerance, "%", "<=",
                                 ev.get("events_why", "no breakaway events")))
