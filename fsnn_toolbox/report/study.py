@@ -500,8 +500,26 @@ def _gains(recipe: Recipe, fp: FitPart) -> tuple[Any, Any]:
         # 200 resamples: the interval of a high quantile is a side note to eps_N = max |res|
         # with the two-stage fit the rows hold the transitions' windows, where the residual
         # is the derivative filter's smear, not the friction's reconstruction error
-        keep = ~fp.near if (fp.near is not None and recipe.fit.stick_band) else slice(None)
-        eps = eps_from_residuals((fp.y - fp.y_hat)[keep], seed=recipe.seed, n_boot=200,
+        # is the derivative filter's smear, not the friction's reconstruction error; and the
+        # stuck samples (left out of the curve's fit) must be covered, since the closed loop
+        # sticks: there the friction is set-valued, and a stuck sample's error is the drive's
+        # distance to the model's band [F(0-), F(0+)] (0 inside it)
+        res = fp.y - fp.y_hat
+        band = _model_band(fp)
+        if recipe.fit.stick_band and fp.full is not None and recipe.data.time and band is not None:
+            from ..data import stick_events
+
+            full, f = fp.full, recipe.fit
+            ev = stick_events(full.column(recipe.data.time), full.column(f.inputs[0]),
+                              full.column(f.target), stick_velocity=f.stick_velocity,
+                              **({"min_stuck": f.min_stuck} if f.min_stuck is not None else {}))
+            stuck = ev.stuck_mask(len(full))
+            X = full.matrix(fp.result.columns)[stuck]
+            lin = X[:, len(f.inputs):] @ model.linear_coef_ if f.linear else 0.0
+            fr = full.column(f.target)[stuck] - lin
+            res = np.concatenate([res[~fp.near] if fp.near is not None else res,
+                                  fr - np.clip(fr, band[0], band[1])])
+        eps = eps_from_residuals(res, seed=recipe.seed, n_boot=200,
                                  w_bound=weight_bound(model.weights_))
     else:
         eps = EpsBound(eps_bound=float(c.eps_bound), source="given")
