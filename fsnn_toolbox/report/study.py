@@ -362,7 +362,7 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
         form=f.form, jump=f.jump, jump_kind=f.jump_kind, ridge=f.ridge,
         learning_rate_fraction=f.learning_rate_fraction, random_state=f.random_state,
     )
-    two = {"stick_band": f.stick_band, "min_stuck": f.min_stuck} if f.stick_band else {}
+    two: dict[str, Any] = {"stick_band": f.stick_band, "min_stuck": f.min_stuck} if f.stick_band else {}
     res = fit_dataset(loaded, method=f.method, epochs=f.delta_epochs, **common, **two)
     delta = res if f.method == "delta" else fit_dataset(loaded, method="delta",
                                                         epochs=f.delta_epochs, **common)
