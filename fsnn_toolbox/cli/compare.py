@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import emit, input_path
+from ._common import emit, input_path, int_in
+
+#: most RK4 sub-steps per sample interval (the work is rows x sub-steps: a bound, not a hang)
+MAX_SUBSTEPS = 10_000
 
 HELP = "simulate a model file on a log (or predict one step) and compare with the measurement"
 DESCRIPTION = (
@@ -20,7 +23,8 @@ DESCRIPTION = (
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("model", type=input_path, metavar="MODEL.json", help="model file from fsnn fit")
-    p.add_argument("data", type=input_path, metavar="DATA.csv", help="the CSV log")
+    p.add_argument("data", type=input_path, nargs="+", metavar="DATA.csv",
+                   help="the CSV log (several: each scored, one JSON object with a 'logs' list)")
     p.add_argument("--mode", choices=["simulation", "prediction"], default="simulation",
                    help="free-run simulation of the position, or the one-step force (default simulation)")
     p.add_argument("--drive", metavar="COL", help="drive column (default the model's target)")
@@ -28,7 +32,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--position", metavar="COL", help="position column (default the model file's)")
     p.add_argument("--skip", type=int, default=0, metavar="K",
                    help="leave the first K samples out of the figures (default 0)")
-    p.add_argument("--substeps", type=int, default=1, metavar="S",
+    p.add_argument("--substeps", type=int_in("--substeps", 1, MAX_SUBSTEPS), default=1, metavar="S",
                    help="RK4 sub-steps per sample interval (default 1)")
     p.add_argument("-o", "--output", metavar="OUT.csv",
                    help="write the log with simulated_position and simulated_velocity columns")
@@ -56,6 +60,11 @@ def _human(res, args) -> str:  # noqa: ANN001
                      f"F(0+) = {res.static_band[1]:.5g} {fu}")
     if res.resid is not None:
         lines.append("  " + res.resid.verdict())
+    od = res.outside_domain
+    if od:
+        lines.append(f"  outside the model's domain (edge value held): {100 * od.get('logged', 0.0):.3g} % of "
+                     "the logged samples" + (f", {100 * od['simulated']:.3g} % of the simulated ones"
+                                             if "simulated" in od else ""))
     if args.output:
         lines.append(f"  written to {args.output}")
     if args.plot:
@@ -71,10 +80,32 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"--plot {args.plot}: the figure must be .svg or .png")
     if args.substeps < 1:
         raise ParameterError(f"--substeps must be >= 1, got {args.substeps}")
+    if args.drive is not None and args.mode == "prediction":
+        raise ParameterError("--drive is the simulation's input: it does nothing with --mode prediction "
+                             "(the one-step score uses the model's own inputs)")
     from ._guard import guard_outputs
 
-    outs = [(opt, path) for opt, path in (("-o", args.output), ("--plot", args.plot)) if path]
-    guard_outputs(outs, [("MODEL.json", args.model), ("DATA.csv", args.data)])
+    outs = [(opt, path) for opt, path in (("-o", args.output), ("--plot", args.plot)) if path is not None]
+    if len(args.data) > 1 and outs:
+        raise ParameterError("-o and --plot take one log; give one DATA.csv with them")
+    guard_outputs(outs, [("MODEL.json", args.model)] + [("DATA.csv", d) for d in args.data])
+    if len(args.data) > 1:
+        results = [compare_log(args.model, d, mode=args.mode, drive=args.drive, time=args.time,
+                               position=args.position, skip=args.skip, substeps=args.substeps)
+                   for d in args.data]
+        payload = {"model": str(args.model), "mode": args.mode,
+                   "logs": [{"data": str(d), **r.to_dict()} for d, r in zip(args.data, results)]}
+
+        def human() -> str:
+            parts = []
+            for d, r in zip(args.data, results):
+                args.output = args.plot = None
+                parts.append(f"{d}:\n" + _human(r, args))
+            return "\n".join(parts)
+
+        emit(args, payload, human)
+        return 0
+    args.data = args.data[0]
     res = compare_log(args.model, args.data, mode=args.mode, drive=args.drive, time=args.time,
                       position=args.position, skip=args.skip, substeps=args.substeps)
     if args.plot:

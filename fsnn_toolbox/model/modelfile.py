@@ -157,6 +157,10 @@ def model_to_dict(
     nb = basis.n_neurons
     names = model.input_names_
     params = {k: v for k, v in model.get_params().items()}
+    if params.get("shape") is not None:
+        from .shape import ShapeSpec
+
+        params["shape"] = ShapeSpec.coerce(params["shape"]).to_dict()  # type: ignore[union-attr]
     fit_info: dict[str, Any] = {
         "method": model.method,
         "n_samples": model.lr_bounds_.n_samples,
@@ -165,6 +169,7 @@ def model_to_dict(
         "n_epochs": model.n_iter_,
         "lstsq": model.lstsq_info_.to_dict() if model.lstsq_info_ is not None else None,
         "jump_effect": model.jump_effect_,
+        "shape": model.shape_info_.to_dict() if getattr(model, "shape_info_", None) is not None else None,
         "learning_rate_bounds": model.lr_bounds_.to_dict(float(model.learning_rate_fraction)),
     }
     doc: dict[str, Any] = {
@@ -301,6 +306,13 @@ def model_from_dict(doc: Any, *, source: str = "model file") -> SavedModel:
         )
     except (TypeError, ValueError, AttributeError) as exc:
         raise ModelFileError(f"{source}: key 'fit' is malformed: {exc}") from None
+    for key in ("units", "metrics", "data"):
+        if doc.get(key) is not None and not isinstance(doc[key], dict):
+            raise ModelFileError(f"{source}: key {key!r} must be an object, got {type(doc[key]).__name__}")
+    spec_doc = (doc.get("data") or {}).get("spec")
+    if spec_doc is not None and not isinstance(spec_doc, dict):
+        raise ModelFileError(f"{source}: key 'data.spec' (how the training log was loaded) must be an "
+                             f"object, got {type(spec_doc).__name__}")
     units = dict(doc.get("units") or {})
     axis = doc.get("axis")
     if axis is None and "axis" not in doc:  # a file from before the key: infer it

@@ -1,5 +1,5 @@
 """
-8. Friction near zero velocity: the stick band, the Stribeck region, the replay
+9. Friction near zero velocity: the stick band, the Stribeck region, the replay
 ================================================================================
 
 Friction matters most where the axis is slow: the static band ``[F(0-), F(0+)]`` decides
