@@ -390,7 +390,7 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
             exclude_below=f.exclude_below, exclude_transitions=f.exclude_transitions, **sel_kw, **shaped)
         for k, v in selection.best.items():
             (common if k in common else shaped)[k] = v
-    two = {"stick_band": f.stick_band, "min_stuck": f.min_stuck} if f.stick_band else {}
+    two: dict[str, Any] = {"stick_band": f.stick_band, "min_stuck": f.min_stuck} if f.stick_band else {}
     res = fit_dataset(loaded, method=f.method, epochs=f.delta_epochs, **common, **shaped, **two)
     # the delta rule's learning curve, projected onto the same shape (no smoothness: a
     # least-squares penalty)
@@ -537,8 +537,26 @@ def _gains(recipe: Recipe, fp: FitPart) -> tuple[Any, Any]:
         # 200 resamples: the interval of a high quantile is a side note to eps_N = max |res|
         # with the two-stage fit the rows hold the transitions' windows, where the residual
         # is the derivative filter's smear, not the friction's reconstruction error
-        keep = ~fp.near if (fp.near is not None and recipe.fit.stick_band) else slice(None)
-        eps = eps_from_residuals((fp.y - fp.y_hat)[keep], seed=recipe.seed, n_boot=200,
+        # is the derivative filter's smear, not the friction's reconstruction error; and the
+        # stuck samples (left out of the curve's fit) must be covered, since the closed loop
+        # sticks: there the friction is set-valued, and a stuck sample's error is the drive's
+        # distance to the model's band [F(0-), F(0+)] (0 inside it)
+        res = fp.y - fp.y_hat
+        band = _model_band(fp)
+        if recipe.fit.stick_band and fp.full is not None and recipe.data.time and band is not None:
+            from ..data import stick_events
+
+            full, f = fp.full, recipe.fit
+            ev = stick_events(full.column(recipe.data.time), full.column(f.inputs[0]),
+                              full.column(f.target), stick_velocity=f.stick_velocity,
+                              **({"min_stuck": f.min_stuck} if f.min_stuck is not None else {}))
+            stuck = ev.stuck_mask(len(full))
+            X = full.matrix(fp.result.columns)[stuck]
+            lin = X[:, len(f.inputs):] @ model.linear_coef_ if f.linear else 0.0
+            fr = full.column(f.target)[stuck] - lin
+            res = np.concatenate([res[~fp.near] if fp.near is not None else res,
+                                  fr - np.clip(fr, band[0], band[1])])
+        eps = eps_from_residuals(res, seed=recipe.seed, n_boot=200,
                                  w_bound=weight_bound(model.weights_))
     else:
         eps = EpsBound(eps_bound=float(c.eps_bound), source="given")
@@ -752,9 +770,17 @@ def identification_evidence(recipe: Recipe, fp: FitPart, ident: IdentPart | None
     elif ev["model_band"] is None:
         ev["events_why"] = "the model is not a function of the velocity alone"
     else:
-        band = static_band_from_events(stick_events(
+        allev = stick_events(
             t_full, full.column(fit_v), full.column(f.target), stick_velocity=f.stick_velocity,
-            **({"min_stuck": f.min_stuck} if f.min_stuck is not None else {})))
+            **({"min_stuck": f.min_stuck} if f.min_stuck is not None else {}))
+        # judged on the validation part's events (the two-stage fit takes its band from the
+        # estimation part's); all the log's events when the validation part has too few
+        t_end = float(fp.t[fp.n_estimation - 1]) if fp.n_estimation else -math.inf
+        band = static_band_from_events(allev.select(t_full[allev.stop] > t_end))
+        ev["events_part"] = "validation"
+        if not band.complete:
+            band = static_band_from_events(allev)
+            ev["events_part"] = "all (the validation part has fewer than two per side)"
         if band.complete:
             ev["events"] = band
         else:
@@ -876,13 +902,14 @@ def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Stu
                 t1 = time.perf_counter()
                 ident = _ident(recipe, fp)  # the (simulated) log still exists here
                 seconds["simulation_error"] = time.perf_counter() - t1
-            sim_msg = ("simulation error: " + (f"FIT {ident.compare.metrics.fit_percent:.1f} %, RMSE "
+            sim_msg = ("simulation error: " + (f"free-run simulation FIT of the position (all samples) "
+                                        f"{ident.compare.metrics.fit_percent:.1f} %, RMSE "
                                         f"{ident.compare.metrics.rmse:.4g} "
                                         f"{ident.compare.units.get('output') or 'unknown unit'}"
                                         if ident.compare is not None else ident.compare_note)
                 + f" ({seconds['simulation_error']:.1f} s)")
             idf = fp.result.identifiability
-            say(f"fit: {fp.result.model.basis_.n_neurons} neurons, validation FIT "
+            say(f"fit: {fp.result.model.basis_.n_neurons} neurons, one-step FIT on all validation samples "
                 f"{fp.result.validation.fit_percent if fp.result.validation else math.nan:.1f} % "
                 + ("" if idf is None or idf.determined else
                    f"(the data determines {idf.dimension} of {idf.n_parameters} weight "
