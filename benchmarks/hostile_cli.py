@@ -8,6 +8,7 @@ device node other than reading /dev/zero and /dev/urandom (capped) and writing /
 
     PYTHONPATH=$PWD python benchmarks/hostile_cli.py            # every case
     PYTHONPATH=$PWD python benchmarks/hostile_cli.py --round3   # issue 25's cases only
+    PYTHONPATH=$PWD python benchmarks/hostile_cli.py --new      # this round's new surfaces only
 """
 
 from __future__ import annotations
@@ -252,6 +253,111 @@ def round3_cases(d: Path) -> list[tuple[str, list[str]]]:
     return out
 
 
+UR = ROOT / "datasets" / "ur10e"
+
+
+def new_surface_files(d: Path) -> None:
+    """Inputs of the adversarial pass over this round's surfaces: robot specs, resampling."""
+    import shutil
+
+    rows = (UR / "ur-20_02_12-40sec_12harm.csv").read_text().splitlines()[:800]
+    (d / "ur_a.csv").write_text("\n".join(rows) + "\n")
+    (d / "ur_b.csv").write_text("\n".join(rows[800 // 2:]) + "\n")
+    gap = [r.split(",") for r in rows]
+    for r in gap[400:]:
+        r[0] = repr(float(r[0]) + 1e7)
+    (d / "ur_gap.csv").write_text("\n".join(",".join(r) for r in gap) + "\n")
+    (d / "ur_cut.csv").write_text("\n".join(rows) + "\n" + ",".join(rows[-1].split(",")[:20]) + "\n")
+    (d / "ur_cutmid.csv").write_text("\n".join(rows[:5] + [",".join(rows[5].split(",")[:20])] + rows[6:]) + "\n")
+    back = [r.split(",") for r in rows]
+    back[300][0] = back[10][0]
+    (d / "ur_back.csv").write_text("\n".join(",".join(r) for r in back) + "\n")
+    nan = [r.split(",") for r in rows]
+    nan[200][3] = "nan"
+    (d / "ur_nan.csv").write_text("\n".join(",".join(r) for r in nan) + "\n")
+    (d / "ur_text.csv").write_text("\n".join(rows[:3] + ["a,b,c"] + rows[4:]) + "\n")
+    shutil.copy(UR / "ur10e.urdf", d / "ur10e.urdf")
+    (d / "bad.urdf").write_text("<robot name='x'><link name='a'/></robot>")
+    (d / "garbage.urdf").write_text("not xml at all <<<")
+
+
+def _robot_spec(d: Path, name: str, robot: str = "", log: str = "", friction: str = "", runs: str = "") -> str:
+    text = (f'[robot]\nname = "r"\nurdf = "ur10e.urdf"\ndrive_gains = [10.0, 10.6956, 8.4566, 9.0029, 9.48, 10.1232]\n'
+            f'flange = "tool0"\n{robot}\n'
+            f'[log]\nformat = "csv"\nheader = false\ntime = 1\nposition = [2, 3, 4, 5, 6, 7]\n'
+            f'velocity = [8, 9, 10, 11, 12, 13]\ncurrent = [14, 15, 16, 17, 18, 19]\nresample = true\n{log}\n'
+            f'[friction]\nmodel = "fsnn"\nn_harmonics = [2]\njump = "sign"\n{friction}\n'
+            + (runs or '[[run]]\nfile = "ur_a.csv"\n[[run]]\nfile = "ur_b.csv"\n'))
+    p = d / f"{name}.toml"
+    p.write_text(text)
+    return str(p)
+
+
+def _replace(text: str, key: str, value: str) -> str:
+    import re
+
+    return re.sub(rf"(?m)^{re.escape(key)} = .*$", f"{key} = {value}", text, count=1)
+
+
+def new_surface_cases(d: Path) -> list[tuple[str, list[str]]]:
+    """Robot specs (arm, drives, layout, friction, runs), resampling, shape constraints."""
+    out: list[tuple[str, list[str]]] = []
+    o = f"{d}/o.json"
+    base = Path(_robot_spec(d, "rb_good")).read_text()
+    edits = [("urdf", '"missing.urdf"'), ("urdf", '"sub"'), ("urdf", '"bad.urdf"'), ("urdf", '"garbage.urdf"'),
+             ("urdf", '"fifo"'), ("urdf", "3"),
+             ("drive_gains", "[1.0, 2.0]"), ("drive_gains", "[nan, 1, 1, 1, 1, 1]"),
+             ("drive_gains", "[-1.0, 1, 1, 1, 1, 1]"), ("drive_gains", '["a", 1, 1, 1, 1, 1]'),
+             ("drive_gains", "[1e308, 1e308, 1e308, 1e308, 1e308, 1e308]"), ("drive_gains", "[0, 0, 0, 0, 0, 0]"),
+             ("flange", '"nope"'), ("name", '"../x"'),
+             ("format", '"xlsx"'), ("header", "true"), ("header", '"no"'), ("time", "99"), ("time", "0"),
+             ("time", "-1"), ("time", "1.5"), ("time", '"t"'), ("position", "[2, 3]"), ("position", "[]"),
+             ("position", "[2, 3, 4, 5, 6, 99]"), ("current", "[2, 3, 4, 5, 6, 7]"),
+             ("velocity", "[1, 1, 1, 1, 1, 1]"), ("resample", '"yes"'), ("resample", "0"), ("resample", "-1e-3"),
+             ("resample", "1e-300"), ("resample", "nan"), ("resample", "1e308"), ("resample", "false"),
+             ("model", '"lugre"'), ("n_harmonics", "[]"), ("n_harmonics", "[0]"), ("n_harmonics", "[100000]"),
+             ("n_harmonics", "[1e9]"), ("n_harmonics", '"x"'), ("jump", '"x"'), ("jump", '"none"')]
+    for key, value in edits:
+        p = d / f"rb_{key}_{abs(hash(value))}.toml"
+        p.write_text(_replace(base, key, value))
+        out.append(("robot", ["robot", "fit", str(p), "-o", o]))
+    for extra in ("ridge = [-1.0]", "ridge = [nan]", "stick_velocity = -1.0", "stick_velocity = 1e308",
+                  "bogus = 1", "cutoff = 1e9", "edge = -3", "edge = 100000"):
+        table = "[friction]" if extra.split(" ")[0] in ("ridge", "stick_velocity", "bogus") else "[log]"
+        p = d / f"rb_x_{abs(hash(extra))}.toml"
+        p.write_text(base.replace(f"{table}\n", f"{table}\n{extra}\n", 1))
+        out.append(("robot", ["robot", "fit", str(p), "-o", o]))
+    for runs in ("", '[[run]]\nfile = "missing.csv"\n', '[[run]]\nfile = "sub"\n', '[[run]]\nfile = "empty.csv"\n',
+                 '[[run]]\nfile = "bin.csv"\n', '[[run]]\nfile = "fifo"\n', '[[run]]\nfile = "ur_gap.csv"\n',
+                 '[[run]]\nfile = "ur_cut.csv"\n', '[[run]]\nfile = "ur_cutmid.csv"\n',
+                 '[[run]]\nfile = "ur_back.csv"\n', '[[run]]\nfile = "ur_nan.csv"\n', '[[run]]\nfile = "ur_text.csv"\n',
+                 '[[run]]\nfile = "ur_a.csv"\npayload_mass = -1.0\n', '[[run]]\nfile = "ur_a.csv"\npayload_mass = nan\n',
+                 '[[run]]\nfile = "ur_a.csv"\npayload_com = [0, 0]\n', '[[run]]\nfile = "hdr_only.csv"\n',
+                 '[[run]]\nfile = "loop_a.csv"\n'):
+        name = f"rb_run_{abs(hash(runs))}"
+        p = Path(_robot_spec(d, name))
+        text = p.read_text()
+        text = text[:text.index("[[run]]")] + runs if runs else text[:text.index("[[run]]")]
+        p.write_text(text)
+        out.append(("robot", ["robot", "fit", str(p), "-o", o]))
+    good = str(d / "rb_good.toml")
+    for bad_o in (good, str(d / "ur10e.urdf"), str(d / "ur_a.csv"), "", str(d / "sub"), "/dev/full"):
+        out.append(("robot", ["robot", "fit", good, "-o", bad_o]))
+    out += [("robot", ["robot", "compare", str(d / "m.json"), str(d / "ur_a.csv")]),
+            ("robot", ["robot", "compare", str(d / "missing.json"), str(d / "ur_a.csv")]),
+            ("robot", ["robot", "export", str(d / "m.json"), "--out", f"{d}/o"])]
+    # shape constraints, smoothness, selection on the single-axis fit
+    log = str(d / "log.csv")
+    fit = ["fit", log, "--target", "tau", "--input", "q", "--harmonics", "2", "-o", o]
+    for extra in (["--shape", "nonsense"], ["--shape", ""], ["--shape", "physical,physical"],
+                  ["--shape", "physical", "--input", "t"], ["--shape", "physical", "--method", "delta"],
+                  ["--smoothness", "-1"], ["--smoothness", "nan"], ["--smoothness", "1e308"],
+                  ["--select"], ["--select", "--valid-fraction", "0.99"], ["--validate", str(d / "empty.csv")],
+                  ["--validate", log], ["--validate", str(d / "fifo")], ["--validate", o]):
+        out.append(("fit", [*fit, *extra]))
+    return out
+
+
 def run_case(argv: list[str], d: Path, protect: dict[str, str]) -> str | None:
     from fsnn_toolbox.cli import main
 
@@ -305,11 +411,20 @@ def main() -> None:
         d = Path(tmp)
         protect = files(d)
         round3_files(d)
+        new_surface_files(d)
         protect["sig"] = str(d / "sig.csv")
+        protect["ur_a"] = str(d / "ur_a.csv")
+        protect["rb_good"] = str(d / "rb_good.toml")
+        protect["urdf"] = str(d / "ur10e.urdf")
         tried: Counter[str] = Counter()
         held: Counter[str] = Counter()
-        only3 = "--round3" in sys.argv
-        for cmd, argv in ([] if only3 else cases(d)) + [(f"{c} (r3)", a) for c, a in round3_cases(d)]:
+        only = {a for a in sys.argv[1:] if a in ("--round3", "--new")}
+        todo: list[tuple[str, list[str]]] = [] if only else cases(d)
+        if not only or "--round3" in only:
+            todo += [(f"{c} (r3)", a) for c, a in round3_cases(d)]
+        if not only or "--new" in only:
+            todo += [(f"{c} (new)", a) for c, a in new_surface_cases(d)]
+        for cmd, argv in todo:
             tried[cmd] += 1
             # a writer for the FIFO input cases so that a stream can also succeed
             if str(d / "fifo") in argv and argv[argv.index(str(d / "fifo")) - 1] not in ("-o", "--out"):

@@ -17,11 +17,14 @@ import os
 import select
 import shutil
 import stat
+import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
-__all__ = ["regular_input", "original_names", "STREAM_TIMEOUT_S", "STREAM_MAX_BYTES", "CONFIG_MAX_BYTES"]
+__all__ = ["regular_input", "original_names", "quiet_native_stderr", "STREAM_TIMEOUT_S", "STREAM_MAX_BYTES",
+           "CONFIG_MAX_BYTES"]
 
 #: largest scenario, recipe, sweep or model file read (they are read whole)
 CONFIG_MAX_BYTES = 256 << 20
@@ -167,3 +170,35 @@ def regular_input(path: str | os.PathLike[str], *, max_bytes: int | None = None)
         os.close(fd)
     _ALIASES[str(copy)] = label
     return copy
+
+
+class _Captured:
+    """What native code wrote on file descriptor 2 inside :func:`quiet_native_stderr`."""
+
+    def __init__(self) -> None:
+        self.data = b""
+
+    def text(self) -> str:
+        return self.data.decode("utf-8", errors="replace")
+
+
+@contextlib.contextmanager
+def quiet_native_stderr() -> Iterator[_Captured]:
+    """Capture what C or C++ code writes straight to file descriptor 2 (a library's own
+    error lines), so that a refusal stays one line; the bytes are kept for the message."""
+    cap = _Captured()
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no fd 2 (an embedded interpreter): nothing to capture
+        yield cap
+        return
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield cap
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            cap.data = tmp.read(1 << 16)

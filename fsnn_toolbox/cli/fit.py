@@ -384,6 +384,13 @@ def run(args: argparse.Namespace) -> int:
         random_state=args.seed,
         **shape_kw,
     )
+    validation = None
+    if args.validate:
+        # scored before the model is written: a log that cannot be used leaves no file
+        from ..ident import validate_on_logs
+        from ..model.modelfile import model_from_dict
+
+        validation = validate_on_logs(model_from_dict(res.fit.document, source=str(args.output)), args.validate)
     res.save(args.output)
     payload = {"model": str(args.output), **res.to_dict()}
     info = getattr(res.fit.model, "shape_info_", None)
@@ -391,12 +398,6 @@ def run(args: argparse.Namespace) -> int:
                         "smoothness": float(args.smoothness),
                         "solve": info.to_dict() if info is not None else None}
     payload["selection"] = selected.to_dict() if selected is not None else None
-    validation = None
-    if args.validate:
-        from ..ident import validate_on_logs
-        from ..model.modelfile import model_from_dict
-
-        validation = validate_on_logs(model_from_dict(res.fit.document, source=str(args.output)), args.validate)
     payload["validation_logs"] = validation
     ident_info = (res, selected, validation)
     emit(args, payload, lambda: _human(*ident_info, out=args.output))

@@ -9,7 +9,50 @@ from numpy.typing import ArrayLike, NDArray
 
 from ..errors import DatasetError, param_error
 
-__all__ = ["resample_uniform"]
+__all__ = ["resample_uniform", "check_grid_size", "MAX_GRID_FACTOR", "MIN_GRID"]
+
+#: largest uniform grid, in rows of the log (plus :data:`MIN_GRID`), a log is resampled onto
+MAX_GRID_FACTOR = 16
+MIN_GRID = 1 << 20
+
+
+def check_grid_size(t: NDArray[np.float64], step: float, label: str) -> int:
+    """Points of the grid ``t0 + k step`` over ``t``; refused before anything is allocated
+    when it is out of proportion to the log (one huge gap in the stamps, or a tiny step).
+
+    Parameters
+    ----------
+    t : ndarray
+        Strictly increasing time stamps, s.
+    step : float
+        Grid step, s.
+    label : str
+        The file (and column), for messages.
+
+    Returns
+    -------
+    int
+        The number of grid points.
+
+    Raises
+    ------
+    ResourceLimitError
+        More than ``MAX_GRID_FACTOR * len(t) + MIN_GRID`` points; the message names the
+        largest gap.
+    """
+    from ..errors import ResourceLimitError
+
+    span = float(t[-1] - t[0])
+    limit = MAX_GRID_FACTOR * int(t.size) + MIN_GRID
+    n_est = span / step + 1.0
+    if not n_est <= limit:
+        steps = np.diff(t)
+        i = int(np.argmax(steps))
+        raise ResourceLimitError(
+            f"{label}: the time stamps span {span:.6g} s at a step of {step:.6g} s, a grid of "
+            f"{n_est:.3g} points for {t.size} rows (over the limit of {limit}); the largest gap "
+            f"is {steps[i]:.6g} s after row {i + 1}: cut the log at the gap or resample it")
+    return int(math.floor(span / step + 1e-9)) + 1
 
 
 def resample_uniform(t: ArrayLike, X: ArrayLike, step: float | None = None, *,
@@ -41,6 +84,8 @@ def resample_uniform(t: ArrayLike, X: ArrayLike, step: float | None = None, *,
         Time not strictly increasing (naming the line) or fewer than 2 samples.
     ParameterError
         A step that is not a positive finite number.
+    ResourceLimitError
+        A grid out of proportion to the log (:func:`check_grid_size`).
     """
     tt = np.asarray(t, dtype=np.float64)
     XX = np.asarray(X, dtype=np.float64)
@@ -55,7 +100,7 @@ def resample_uniform(t: ArrayLike, X: ArrayLike, step: float | None = None, *,
         step = float(np.median(dt))
     if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
         raise param_error("resample_uniform", "step", "a positive number of seconds", step)
-    k = int(math.floor((tt[-1] - tt[0]) / step + 1e-9)) + 1
+    k = check_grid_size(tt, float(step), label)
     tu = tt[0] + step * np.arange(k)
     if XX.ndim == 1:
         return tu, np.interp(tu, tt, XX)

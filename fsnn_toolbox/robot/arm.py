@@ -61,11 +61,17 @@ class Arm:
         pin = pinocchio()
         self.urdf_text = urdf_text
         self.label = label
+        from .._inputs import quiet_native_stderr
+
         try:
-            model = pin.buildModelFromXML(urdf_text)
+            # the URDF parser (C++) prints its own errors on fd 2: the one line is ours
+            with quiet_native_stderr() as native:
+                model = pin.buildModelFromXML(urdf_text)
         except (ValueError, RuntimeError, TypeError) as exc:
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            raise ConfigError(f"{label}: the URDF does not parse: {first}") from None
+            said = next((ln.strip() for ln in native.text().splitlines() if ln.strip()), "")
+            raise ConfigError(f"{label}: the URDF does not parse: {first}"
+                              + (f" ({said})" if said else "")) from None
         if model.njoints < 2:
             raise ConfigError(f"{label}: the URDF has no moving joint")
         if model.nq != model.nv or model.nv != model.njoints - 1:

@@ -184,7 +184,13 @@ def read_robot_log(path: str | os.PathLike[str], layout: LogLayout, *, n_joints:
     if not layout.torque:
         if len(drive_gains) != n_joints:
             raise DatasetError(f"{name}: current columns need {n_joints} drive gains, got {len(drive_gains)}")
-        tau = tau * np.asarray(drive_gains, dtype=np.float64)
+        with np.errstate(over="ignore", invalid="ignore"):
+            tau = tau * np.asarray(drive_gains, dtype=np.float64)
+        bad = np.argwhere(~np.isfinite(tau))
+        if bad.size:  # finite currents times finite gains: an overflow is bad input, not a NaN fit
+            i, j = (int(x) for x in bad[0])
+            raise DatasetError(f"{name}: line {first + i}: joint {j + 1}'s torque (current times drive gain "
+                               f"{drive_gains[j]:g}) is not finite")
     if layout.resample is not False:
         step = None if layout.resample is True else float(layout.resample)
         t, qt = resample_uniform(t, np.column_stack([q, tau]), step, label=name, first_line=first)

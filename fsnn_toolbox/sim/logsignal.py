@@ -25,7 +25,7 @@ all sit on the grid is used sample for sample; one with missing samples is fille
 grid (held, or interpolated); one whose stamps are off any grid is resampled onto the grid
 of its median step (linear interpolation; for a held signal, the last sample whose stamp
 is at or before the grid time, within the tolerance).  A grid that would be more than
-:data:`MAX_GRID_FACTOR` times the log's rows (a log with one huge gap in its time stamps)
+:data:`~fsnn_toolbox.data.resample.MAX_GRID_FACTOR` times the log's rows (a log with one huge gap in its time stamps)
 is refused before anything is allocated.
 
 A time column in milliseconds (``t_ms``) is read as such (the loader converts it to s).
@@ -43,8 +43,7 @@ import numpy as np
 
 from ..errors import ConfigError, DatasetError, ParameterError
 
-__all__ = ["LogSignalData", "LOG_KEYS", "load_log_signal", "log_grid", "GRID_TOLERANCE",
-           "MAX_GRID_FACTOR"]
+__all__ = ["LogSignalData", "LOG_KEYS", "load_log_signal", "log_grid", "GRID_TOLERANCE"]
 
 #: keys of a ``kind = "log"`` signal table
 LOG_KEYS = ("file", "time", "column", "gain", "offset", "velocity", "acceleration", "cutoff",
@@ -52,9 +51,6 @@ LOG_KEYS = ("file", "time", "column", "gain", "offset", "velocity", "acceleratio
 INTERPOLATIONS = ("linear", "zoh")
 #: share of the step within which a time stamp (or a run time) belongs to a grid point
 GRID_TOLERANCE = 0.01
-#: largest grid, in rows of the log (plus :data:`MIN_GRID`), a log signal is resampled onto
-MAX_GRID_FACTOR = 16
-MIN_GRID = 1 << 20
 @dataclass(frozen=True)
 class LogGrid:
     """Where a log's samples sit on the uniform grid ``k dt`` from its first stamp.
@@ -116,25 +112,17 @@ def log_grid(t: np.ndarray, label: str) -> LogGrid:
     Raises
     ------
     ResourceLimitError
-        The grid would hold more than ``MAX_GRID_FACTOR`` times the log's rows (plus
-        ``MIN_GRID``): one gap in the stamps is out of proportion to the step.
+        The grid would be out of proportion to the log
+        (:func:`~fsnn_toolbox.data.resample.check_grid_size`).
     """
-    from ..errors import ResourceLimitError
+    from ..data.resample import check_grid_size
 
     s = np.asarray(t, dtype=float) - float(t[0])
     dt0 = float(np.median(np.diff(s)))
     span = float(s[-1])
-    limit = MAX_GRID_FACTOR * s.size + MIN_GRID
-    n_est = span / dt0 + 1.0
-    if not n_est <= limit:
-        steps = np.diff(s)
-        i = int(np.argmax(steps))
-        raise ResourceLimitError(
-            f"{label}: the time stamps span {span:.6g} s at a median step of {dt0:.6g} s, a grid "
-            f"of {n_est:.3g} points for {s.size} rows (over the limit of {limit}); the largest "
-            f"gap is {steps[i]:.6g} s after row {i + 1}: cut the log at the gap or resample it")
+    check_grid_size(s, dt0, label)
     # grid points step by step (a median biased by rounded stamps must not accumulate),
-    # then the step fitted to all the stamps through the first one
+    # then the step fitted to all the stamps
     k = np.r_[0.0, np.cumsum(np.rint(np.diff(s) / dt0))]
     kc = k - k.mean()
     kk = float(np.dot(kc, kc))
