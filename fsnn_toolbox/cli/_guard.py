@@ -60,6 +60,8 @@ def guard_outputs(outputs: Iterable[tuple[str, str | os.PathLike[str]]],
     from ..errors import OutputError
 
     if folder is not None:
+        if not os.fspath(folder[1]).strip():
+            raise OutputError(f"{folder[0]}: an empty folder name")
         try:
             check_output_path(folder[1], folder=True)
         except OutputError as exc:

@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     guard_outputs([("--out", out_dir / f"{prefix}.h"), ("--out", out_dir / f"{prefix}.c")],
                   [("MODEL.json", args.model),
                    ("--scenario", args.scenario if args.scenario and Path(args.scenario).exists() else None)],
-                  folder=("--out", out_dir))
+                  folder=("--out", args.out))
     if args.scenario:
         check_scenario_exists(args.scenario)
         if args.model is not None and not Path(args.model).is_file():

@@ -57,6 +57,10 @@ def run(args: argparse.Namespace) -> int:
     if not {f.strip().lower() for f in formats} <= {"html", "pdf"}:
         # the same message as build_report, before the recipe is read for the output check
         build_report(args.recipe, out_dir=args.out, formats=formats, progress=say)
+    if args.out is not None and not str(args.out).strip():
+        from ..errors import OutputError
+
+        raise OutputError("--out: an empty folder name")
     rec = load_recipe(args.recipe)
     if args.out is None:
         from .._inputs import original_names

@@ -76,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
 
     root = Path(args.out)
     guard_outputs([("--out", root / spec.name / f) for f in ("spec.json", "summary.json", "runs.parquet", "runs.csv")],
-                  [("SPEC.toml", args.spec)], folder=("--out", root))
+                  [("SPEC.toml", args.spec)], folder=("--out", args.out))
     from ..sweep.limits import check_sweep_size
 
     # bad input is one stderr line: the size limits are checked before the compile notice
