@@ -96,3 +96,17 @@ def test_a_degenerate_cycle_is_not_hunting():
     q = np.full(t.size, 1.0)
     hr = characterise_hunting(t, q, v)
     assert not hr.hunting and "degenerate" in hr.reason
+
+
+def test_paper_runs_the_error_decides_and_the_weights_settle_earlier():
+    """The issue's figures: the paper's N = 2 / N = 5 runs converge at 81.93 / 96.81 s, set by
+    the error test; the weights alone settle at 67.67 / 46.59 s (the issue measured 67.6 /
+    46.5 s independently), whatever the run's length."""
+    from fsnn_toolbox.sim import load_scenario, simulate
+
+    for name, ts, tw in (("paper_n2", 81.93, 67.67), ("paper_n5", 96.81, 46.59)):
+        s = simulate(load_scenario(name).with_overrides({"time.duration": 120.0})).summary
+        assert s["weights_converged"] and s["convergence_decided_by"] == "error"
+        assert s["settle_time_s"] == pytest.approx(ts, abs=0.01)
+        assert s["error_settle_time_s"] == s["settle_time_s"]
+        assert s["weights_settle_time_s"] == pytest.approx(tw, abs=0.01)

@@ -86,6 +86,7 @@ def _run_record(controller: str, res: SimulationResult) -> dict[str, Any]:
         "fsnn_friction_rmse_last5s": s["fsnn_friction_rmse_last"] if basis is not None else None,
         "weights_converged": s.get("weights_converged"),
         "weights_settle_time_s": s.get("weights_settle_time_s"),
+        "settle_time_s": s.get("settle_time_s"),
         "convergence": res.extra.get("convergence"),
         "learning_gain": res.learning.adaptation_gain if (basis is not None and res.learning) else None,
         "learning_map": res.learning.mapping if (basis is not None and res.learning) else None,
@@ -125,7 +126,8 @@ class PaperStudy:
         One record per main run (``controller`` in ``pd, pd_fsnn, exact``, with
         ``n_harmonics, n_neurons, rms_e_first5s, rms_e_last5s`` (rad),
         ``fsnn_friction_rmse_last5s`` (N m), ``weights_converged``,
-        ``weights_settle_time_s`` (s or None: :mod:`~fsnn_toolbox.sim.convergence`),
+        ``settle_time_s`` (the converged time, s or None) and ``weights_settle_time_s`` (the
+        weights test alone; :mod:`~fsnn_toolbox.sim.convergence`),
         ``convergence`` (the criterion and the end-of-run changes), ``learning_gain``
         (``F``), ``learning_map`` (how ``F`` was obtained, in words), ``bound_used``, ...).
     alternatives : list of dict
@@ -173,7 +175,7 @@ class PaperStudy:
                  f"{'fric rmse':>9} {'settle':>9} {'F':>8}"]
         for r in self.runs:
             settle = ("-" if r["weights_converged"] is None else
-                      (format(r["weights_settle_time_s"], ".2f") + " s") if r["weights_converged"] else "not conv.")
+                      (format(r["settle_time_s"], ".2f") + " s") if r["weights_converged"] else "not conv.")
             lines.append(
                 f"{r['controller']:<10} {fmt(r['n_harmonics'], '>2')} {fmt(r['n_neurons'], '>7')} "
                 f"{r['rms_e_first5s'] * 1e3:>8.2f} mrad {r['rms_e_last5s'] * 1e3:>9.2f} mrad "
@@ -187,7 +189,7 @@ class PaperStudy:
             lines.append(f"  {'scenario':<9} {'factor':>6} {'F':>8} {'T_learn':>8} {'settle':>10} "
                          f"{'rms e last 5s':>14} {'fric rmse':>9}")
             for r in self.learning_rate_sweep:
-                settle = (format(r["weights_settle_time_s"], ".2f") + " s") if r["weights_converged"] else "not conv."
+                settle = (format(r["settle_time_s"], ".2f") + " s") if r["weights_converged"] else "not conv."
                 e = r["rms_e_last5s"]
                 lines.append(f"  {r['scenario']:<9} {r['factor']:>6g} {r['adaptation_gain']:>8.3f} "
                              f"{r['learning_period']:>7.4g}s {settle:>10} "
@@ -198,7 +200,7 @@ class PaperStudy:
         if self.alternatives:
             lines.append("alternatives:")
         for a in self.alternatives:
-            settle = (format(a["weights_settle_time_s"], ".2f") + " s") if a.get("weights_converged") else (
+            settle = (format(a["settle_time_s"], ".2f") + " s") if a.get("weights_converged") else (
                 "not conv." if a.get("weights_converged") is False else "-")
             lines.append(f"  {a['label']:<44} status={a['status']:<8} rms e last 5s = "
                          f"{(a['rms_e_last5s'] or float('nan')) * 1e3:8.2f} mrad  fric rmse = "
@@ -264,7 +266,7 @@ def learning_rate_sweep(*, duration: float | None = None, factors: tuple[float, 
     list of dict
         One record per run: ``scenario, n_neurons, factor, adaptation_gain`` (``F``),
         ``learning_period`` (``T_learn``, s), ``status, weights_converged,
-        weights_settle_time_s, rms_e_last5s`` (rad), ``fsnn_friction_rmse_last5s`` (N m),
+        weights_settle_time_s, settle_time_s, rms_e_last5s`` (rad), ``fsnn_friction_rmse_last5s`` (N m),
         ``weights_change_last`` (per period, relative).
     """
     out = []
@@ -286,6 +288,7 @@ def learning_rate_sweep(*, duration: float | None = None, factors: tuple[float, 
             "adaptation_gain": res.learning.adaptation_gain if res.learning else None,
             "learning_period": t0 / fac, "status": res.status,
             "weights_converged": s["weights_converged"], "weights_settle_time_s": s["weights_settle_time_s"],
+            "settle_time_s": s["settle_time_s"],
             "rms_e_last5s": s["rms_e_last"] if ok else None,
             "fsnn_friction_rmse_last5s": s["fsnn_friction_rmse_last"] if ok else None,
             "weights_change_last": conv.get("weights_change_last"),
@@ -350,7 +353,8 @@ def run_paper_study(*, alternatives: bool = True, duration: float | None = None,
                 r = _run_record(sc.controller.kind, res)
                 rec.update({k: r[k] for k in ("rms_e_first5s", "rms_e_last5s",
                                               "fsnn_friction_rmse_last5s", "weights_converged",
-                                              "weights_settle_time_s", "n_neurons", "learning_gain",
+                                              "weights_settle_time_s", "settle_time_s", "n_neurons",
+                                              "learning_gain",
                                               "learning_map")})
                 if res.learning is not None and sc.controller.kind == "regressor":
                     rec["learning_map"] = res.learning.mapping
@@ -359,7 +363,8 @@ def run_paper_study(*, alternatives: bool = True, duration: float | None = None,
                     rec["theta_final"] = res.weights.tolist()
             else:
                 rec.update(rms_e_first5s=None, rms_e_last5s=None, fsnn_friction_rmse_last5s=None,
-                           weights_converged=False, weights_settle_time_s=None, n_neurons=None,
+                           weights_converged=False, weights_settle_time_s=None, settle_time_s=None,
+                           n_neurons=None,
                            learning_gain=None,
                            learning_map=res.learning.mapping if res.learning is not None else None)
             alts.append(rec)
