@@ -212,3 +212,34 @@ def test_exclude_transitions_needs_a_time_column(tmp_path: Path) -> None:
          "checks": {"inertia": 1.0, "kv": 1.0, "lam": 1.0}}
     with pytest.raises(ConfigError, match=r"\[fit\].exclude_transitions needs \[data\].time"):
         recipe_from_dict(d, tmp_path / "r.toml")
+
+
+def test_the_ultimate_bound_of_a_run_uses_the_eps_of_the_network_in_its_loop() -> None:
+    """A PD + FSNN run's ``|e|`` bound takes ``eps_N`` of its own network (the gradient law's
+    radius is ``b / a``, so it scales with ``eps_N + b_d``); a continuous network facing a
+    friction jump keeps about half the jump (Gibbs), and a curve in its span leaves ~0."""
+    from fsnn_toolbox.design import ultimate_bounds
+    from fsnn_toolbox.model.basis import FourierBasis
+    from fsnn_toolbox.report.study import _network_eps
+    from fsnn_toolbox.report.verdict import _run_e_bound
+
+    v = np.linspace(-1.0, 1.0, 4001)
+    basis = FourierBasis(n_harmonics=(5,), domain=((-1.2, 1.2),), base_frequency=(0.9 * np.pi / 1.2,),
+                         form="tensor")
+    phi = basis.evaluate(v[:, None])
+    smooth = phi @ np.linspace(-0.3, 0.3, basis.n_neurons)
+    assert _network_eps(phi, smooth) < 1e-9
+    jump = 1.2 * np.sign(v) + 0.1 * v
+    assert 0.5 * 1.2 <= _network_eps(phi, jump) <= 1.2 * 1.5
+
+    b = ultimate_bounds("gradient", kv=1.5, lam=20.0, eps_bound=0.08, disturbance_bound=0.02)
+    gains = SimpleNamespace(e_bound=b.e_bound, bounds=b, law="gradient", disturbance_bound=0.02,
+                            eps=SimpleNamespace(eps_bound=0.08))
+    bound, how = _run_e_bound(gains, 1.0)
+    exact = ultimate_bounds("gradient", kv=1.5, lam=20.0, eps_bound=1.0, disturbance_bound=0.02)
+    assert bound == pytest.approx(exact.e_bound, rel=1e-12)
+    assert "this run's network" in how
+    # unknown network eps, or another law: the design check's bound stands
+    assert _run_e_bound(gains, float("nan"))[0] == b.e_bound
+    sig = SimpleNamespace(**{**vars(gains), "law": "sigma"})
+    assert _run_e_bound(sig, 1.0)[0] == b.e_bound

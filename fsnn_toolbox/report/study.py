@@ -534,9 +534,8 @@ def _gains(recipe: Recipe, fp: FitPart) -> tuple[Any, Any]:
         warnings.warn(note, ScenarioMismatchWarning, stacklevel=2)
     model = fp.result.model
     if c.eps_bound == "fit":
-        # 200 resamples: the interval of a high quantile is a side note to eps_N = max |res|
-        # with the two-stage fit the rows hold the transitions' windows, where the residual
-        # is the derivative filter's smear, not the friction's reconstruction error
+        # 200 resamples: the interval of a high quantile is a side note to eps_N = max |res|.
+        # With the two-stage fit the rows hold the transitions' windows, where the residual
         # is the derivative filter's smear, not the friction's reconstruction error; and the
         # stuck samples (left out of the curve's fit) must be covered, since the closed loop
         # sticks: there the friction is set-valued, and a stuck sample's error is the drive's
@@ -654,9 +653,28 @@ def _closed_loop(recipe: Recipe, progress: Callable[[str], None]) -> list[RunPar
                 # velocity alone (it traces a loop over one period)
                 part.moments.append((float(t[k]), v, phi @ res.weights_history[k]))
             part.window = (float(t[-1] - window), float(t[-1]))
+            if kind == "pd_fsnn":
+                metrics["eps_network"] = _network_eps(phi, res["friction"][sel])
         out.append(part)
         progress(f"closed loop {i + 1}/{len(cl.runs)}: {part.label} ({res.status})")
     return out
+
+
+def _network_eps(phi: np.ndarray, friction: np.ndarray) -> float:
+    """``eps_N`` of the network a PD + FSNN run adapts: ``max |F - W*^T phi|`` over the
+    window, with ``W*`` the least-squares weights of that basis for the plant's friction
+    ``F`` along the run (N m).
+
+    The Lyapunov bound holds for the reconstruction error of the network in the loop, whose
+    inputs and basis are the controller's (not the identified model's, which may have a jump
+    neuron the online network lacks: then the Gibbs floor, about half the jump, remains).
+    Least-squares weights are not the minimax ones, so this is an upper estimate of the
+    smallest ``eps_N`` of that basis on the window.
+    """
+    if phi.shape[0] == 0 or not np.all(np.isfinite(friction)):
+        return math.nan
+    w, *_ = np.linalg.lstsq(phi, friction, rcond=None)
+    return float(np.max(np.abs(friction - phi @ w)))
 
 
 #: design checks that pass when the value is at least the limit (the others: at most)

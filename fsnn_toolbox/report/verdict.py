@@ -433,6 +433,24 @@ def weights_converged_of(summary: dict[str, Any]) -> tuple[bool | None, float | 
 _PD_KINDS = ("pd", "inverse_dynamics")
 
 
+def _run_e_bound(gains: Any, eps_network: float) -> tuple[float, str]:
+    """The design's ``|e|`` bound for one PD + FSNN run and what ``eps_N`` it used.
+
+    For the gradient law the radius is ``r = b / a`` with ``b = eps_N + b_d``, so the bound
+    scales with ``b`` at fixed gains: the run's own network ``eps_N`` (``report.study``) then
+    replaces the fit's.  For the other laws the design check's bound stands.
+    """
+    e_fit = float(gains.e_bound)
+    b_fit = float(gains.bounds.disturbance_total)
+    if (math.isfinite(eps_network) and gains.law == "gradient" and b_fit > 0
+            and math.isfinite(e_fit)):
+        b_run = eps_network + float(gains.disturbance_bound)
+        return e_fit * b_run / b_fit, (f"eps_N = {eps_network:.3g} N m of this run's network "
+                                       f"(least squares of its basis to the plant's friction "
+                                       f"over the window; the fit's is {gains.eps.eps_bound:.3g})")
+    return e_fit, f"eps_N = {gains.eps.eps_bound:.3g} N m from the fit"
+
+
 def closed_loop_rows(runs: list[Any], gains: Any, recipe: Any) -> list[VerdictRow]:
     """Per run: a failing row when it did not finish; per adaptive run ``weights_converged``
     and ``improvement_over_pd``; per PD + FSNN run the design's ultimate bound.
@@ -492,8 +510,9 @@ def closed_loop_rows(runs: list[Any], gains: Any, recipe: Any) -> list[VerdictRo
                 + ("" if ok and pd_ok else "; a run did not finish")))
         if r.kind == "pd_fsnn":
             v = r.metrics.get("max_e_last", math.nan) if ok else math.nan
+            bound, how = _run_e_bound(gains, r.metrics.get("eps_network", math.nan))
             rows.append(_row(
-                sec, f"{r.label}: |e| within the ultimate bound", v, float(gains.e_bound), "rad",
+                sec, f"{r.label}: |e| within the ultimate bound", v, bound, "rad",
                 "<=", f"max |e| over the last {last:g} s of the run <= r_bound / lambda of the "
-                "design check (eps_N from the fit)"))
+                f"design check, {how}"))
     return rows
