@@ -61,11 +61,27 @@ def run(args: argparse.Namespace) -> int:
     if not {f.strip().lower() for f in formats} <= {"html", "pdf"}:
         # the same message as build_report, before the recipe is read for the output check
         build_report(args.recipe, out_dir=args.out, formats=formats, progress=say)
+    if args.out is not None and not str(args.out).strip():
+        from ..errors import OutputError
+
+        raise OutputError("--out: an empty folder name")
     rec = load_recipe(args.recipe)
+    if args.out is None:
+        from .._inputs import original_names
+        from ..errors import ParameterError
+
+        if original_names(str(args.recipe)) != str(args.recipe):
+            # a recipe read from a stream sits in a private copy deleted at exit: no "next to it"
+            raise ParameterError(f"{original_names(str(args.recipe))}: a recipe read from a stream has no "
+                                 "folder to write next to; give --out DIR")
     out_dir = Path(args.out) if args.out is not None else default_out_dir(args.recipe)
+    ins: list[tuple[str, object]] = [("RECIPE.toml", args.recipe), ("[data].path", rec.data.path)]
+    ins += [("[hunting].model", getattr(rec, "hunting_model", None)),
+            ("[robustness].sweep", getattr(rec, "robustness_sweep", None))]
+    for key in ("machine_replay", "machine_twin"):
+        ins += [(f"[machine].{key.split('_')[1]}", p) for _label, p in getattr(rec, key, None) or []]
     guard_outputs([("--out", out_dir / f"{rec.name}.{ext}") for ext in ("html", "pdf")],
-                  [("RECIPE.toml", args.recipe), ("[data].path", rec.data.path)],
-                  folder=("--out", out_dir))
+                  ins, folder=("--out", out_dir))  # type: ignore[arg-type]
     cmd = " ".join(["fsnn", "report", *sys.argv[2:]]) if len(sys.argv) > 1 else None
     out = build_report(args.recipe, out_dir=args.out, formats=formats, progress=say, command=cmd,
                        sweep=args.sweep)
@@ -76,9 +92,14 @@ def run(args: argparse.Namespace) -> int:
         lines = [f"{st.recipe.title}: verdict {st.verdict} "
                  f"({sum(r.passed for r in st.verdict_rows)} of {len(st.verdict_rows)} checks passed)"]
         for r in st.verdict_rows:
-            if not r.passed:
+            # every identification check (it says where friction matters), the others when failed
+            if getattr(r, "skipped", False):
+                lines.append(f"  skip {r.name}: {r.detail}")
+            elif not r.passed:
                 lines.append(f"  FAIL {r.name}: {r.value:.4g} {r.unit} (must be {r.relation} "
                              f"{r.limit:.4g}): {r.detail}")
+            elif r.section == "identification":
+                lines.append(f"  pass {r.name}: {r.value:.4g} {r.unit} ({r.relation} {r.limit:.4g})")
         if out.html:
             lines.append(f"HTML: {out.html}")
         if out.pdf:

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -601,15 +602,18 @@ def _friction_stage(full: Dataset, stage1: FSNNRegressor, path: Any, *, target: 
     ev = stick_events(full.column(full.time), full.column(column), drive,
                       stick_velocity=stick_velocity,
                       min_stuck=MIN_STUCK_S if min_stuck is None else min_stuck)
-    band = static_band_from_events(ev)
-    if not band.complete:
-        raise DatasetError(
-            f"{path}: stick_band='events' needs at least two slip onsets in each direction; found "
-            f"{band.n_plus} positive and {band.n_minus} negative (stuck: |{column}| < "
-            f"{ev.stick_velocity:.4g} for at least {ev.min_stuck:g} s)")
     stuck = ev.stuck_mask(len(full))
     ds = full._replace(full.frame.loc[~stuck], n_excluded=full.n_excluded + int(np.count_nonzero(stuck)))
     est, val = ds.split(valid_fraction)
+    # the band from the estimation part's events only: the validation part's judge it
+    t_full = full.column(full.time)
+    t_end = float(est.column(full.time)[-1]) if len(est) else -math.inf
+    band = static_band_from_events(ev.select(t_full[ev.stop] <= t_end))
+    if not band.complete:
+        raise DatasetError(
+            f"{path}: stick_band='events' needs at least two slip onsets in each direction in the "
+            f"estimation part; found {band.n_plus} positive and {band.n_minus} negative (stuck: "
+            f"|{column}| < {ev.stick_velocity:.4g} for at least {ev.min_stuck:g} s)")
     cols = inputs + linear
     n_in = len(inputs)
     coef = np.asarray(stage1.linear_coef_, dtype=float)
@@ -691,6 +695,23 @@ class PredictResult:
         }
 
 
+def _require_finite(pred: np.ndarray, model: Any, path: Any, ds: Any, tcol: Any) -> None:
+    """A finite model on a finite log predicts finite values; else bad input naming the first row."""
+    from ..errors import ModelFileError
+
+    bad = np.flatnonzero(~np.isfinite(pred))
+    if not bad.size:
+        return
+    i = int(bad[0])
+    at = ""
+    if isinstance(tcol, str) and tcol in ds.frame:
+        at = f", t = {float(ds.frame[tcol].iloc[i]):.6g} s"
+    label = os.fspath(model) if isinstance(model, (str, os.PathLike)) else "the model"
+    raise ModelFileError(f"{label}: its prediction on {os.fspath(path)} is not finite ({float(pred[i])!r}) from "
+                         f"row {i + 1} of {pred.size}{at} on ({bad.size} rows): the model's weights or "
+                         "coefficients overflow on this log")
+
+
 def predict_log(model: str | os.PathLike[str] | SavedModel, path: str | os.PathLike[str]) -> PredictResult:
     """Apply a saved model to another log, deriving signals the way the model's data was.
 
@@ -718,7 +739,9 @@ def predict_log(model: str | os.PathLike[str] | SavedModel, path: str | os.PathL
     spec["columns"] = need
     ds = Dataset.load_like(spec, path, must_vary=())
     X = ds.matrix(cols)
-    pred = saved.estimator.predict(X)
+    with np.errstate(over="ignore", invalid="ignore"):
+        pred = saved.estimator.predict(X)
+    _require_finite(pred, model, path, ds, spec.get("time"))
     basis = saved.estimator.basis_
     Xb = X[:, : basis.n_inputs]
     lo = np.array([d[0] for d in basis.domain])

@@ -144,6 +144,15 @@ class FitSpec:
         Seed of the delta rule's shuffling.
     baselines : list of str
         Parametric friction models fitted to the same ``(velocity, friction)`` pairs.
+    shape : ShapeSpec or None
+        Shape constraints of the friction curve (:mod:`fsnn_toolbox.model.shape`).
+    smoothness : float
+        Curvature penalty of least squares.
+    select : dict
+        Hyperparameter candidates chosen by blocked cross-validation on the estimation part
+        (:func:`fsnn_toolbox.ident.select_hyperparameters`; name -> values).
+    validation_logs : list of Path
+        Other logs the fitted model is scored on (one-step and simulation error).
     """
 
     target: str
@@ -165,6 +174,10 @@ class FitSpec:
     delta_epochs: int = 20
     random_state: int = 0
     baselines: list[str] = field(default_factory=lambda: ["coulomb", "viscous", "stribeck"])
+    shape: Any = None
+    smoothness: float = 0.0
+    select: dict[str, list[Any]] = field(default_factory=dict)
+    validation_logs: list[Path] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -215,6 +228,25 @@ class VerdictSpec:
     improvement_factor : float
         ``improvement_over_pd`` passes when PD alone's RMS error over the last window is at
         least this many times the adaptive run's.
+    whiteness_decimation : int or None
+        Decimation of the residual tests; default ``fs / cutoff`` of the derivative filter
+        (the rate at which the derived signals' samples are about independent; 1 when the
+        log's velocity is not derived).
+    stick_band_tolerance : float
+        ``stick_band`` passes when the model's ``F(0+)`` and ``F(0-)`` are each within this
+        relative deviation of the breakaway events' (default 0.1).
+    low_speed_velocity : float or None
+        ``low_speed_error`` judges the slipping samples with ``|v|`` below this (velocity
+        unit; default 5 % of the log's largest ``|v|``).
+    low_speed_max : float or None
+        Largest RMS friction error there (force unit; default 10 % of the events' mean
+        breakaway level, else of the largest ``|target|``).
+    simulation_fit_min : float
+        ``simulation_fit`` passes when the simulation's FIT is at least this (%).
+    replay : Path or None
+        A scenario with a ``[replay]`` table and a ``[plant] model``: the log's own loop,
+        replayed on the fitted model for ``simulation_fit`` (a closed-loop log); without it,
+        the free run from the logged drive.
     """
 
     fit_min_percent: float = 90.0
@@ -222,6 +254,12 @@ class VerdictSpec:
     whiteness_lags: int = 25
     inertia_tolerance: float = 0.05
     improvement_factor: float = 2.0
+    whiteness_decimation: int | None = None
+    stick_band_tolerance: float = 0.1
+    low_speed_velocity: float | None = None
+    low_speed_max: float | None = None
+    simulation_fit_min: float = 90.0
+    replay: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -278,7 +316,9 @@ class Recipe:
         Seed of everything random (delta-rule shuffling, certificate starts).
     data : DataSpec
     fit : FitSpec
-    checks : ChecksSpec
+    checks : ChecksSpec or None
+        None for an identification-only recipe (no ``[checks]``, no closed-loop run): the
+        verdict then holds the identification checks alone.
     closed_loop : ClosedLoopSpec
     verdict : VerdictSpec
         Limits of the verdict's identification and closed-loop checks.
@@ -305,7 +345,7 @@ class Recipe:
     seed: int
     data: DataSpec
     fit: FitSpec
-    checks: ChecksSpec
+    checks: ChecksSpec | None
     closed_loop: ClosedLoopSpec
     source: Path
     sha256: str = ""
@@ -359,9 +399,12 @@ _R_LOOP_KINDS = ("pd", "inverse_dynamics", "pd_fsnn", "regressor", "exact")
 
 
 def _checks(doc: RecipeFile, d: dict[str, Any], runs: list[RunSpec], dia: _Dialect,
-            base: Path) -> ChecksSpec:
-    """``[checks]``, its design values defaulted to the scenario it checks."""
-    ck = doc.checks.given()
+            base: Path) -> ChecksSpec | None:
+    """``[checks]``, its design values defaulted to the scenario it checks; None for an
+    identification-only recipe (no ``[checks]`` table and no closed-loop run)."""
+    if doc.checks is None and not runs:
+        return None
+    ck = doc.checks.given() if doc.checks is not None else {}
     name = _scenario_ref(dia, "checks", "scenario", ck["scenario"], base) if "scenario" in ck else (
         runs[0].scenario if runs else None)
     notices: list[str] = []
@@ -460,6 +503,32 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
     fit_kw["jump"] = _names(dia, "fit", "jump", fv.jump or [], tuple(fv.inputs))
     fit_kw["baselines"] = _names(dia, "fit", "baselines", ["coulomb", "viscous", "stribeck"]
                                  if fv.baselines is None else fv.baselines, BASELINE_MODELS)
+    if fv.shape is not None:
+        from ..errors import ParameterError
+        from ..model.shape import ShapeSpec
+
+        if len(fv.inputs) != 1:
+            raise ConfigError(dia.bad("fit", "shape", "given with one input (the velocity)", fv.shape))
+        try:
+            fit_kw["shape"] = ShapeSpec.coerce(fv.shape)
+        except ParameterError as exc:
+            raise ConfigError(f"{src}: [fit].shape: {exc}") from None
+    if fv.select is not None:
+        from ..errors import ParameterError
+        from ..ident.select import parse_select
+
+        try:
+            fit_kw["select"] = parse_select([f"{k}={v}" for k, v in fv.select.items()])
+        except ParameterError as exc:
+            raise ConfigError(f"{src}: [fit].select: {exc}") from None
+    if fv.validation_logs is not None:
+        vals = []
+        for v in fv.validation_logs:
+            vp = (base / v) if not Path(v).is_absolute() else Path(v)
+            if not vp.is_file():
+                raise ConfigError(f"{src}: [fit].validation_logs {v!r}: no such file ({vp})")
+            vals.append(vp)
+        fit_kw["validation_logs"] = vals
     fit = FitSpec(**fit_kw, random_state=seed)
     if fit.exclude_transitions is not None and data.time is None:
         raise ConfigError(f"{src}: [fit].exclude_transitions needs [data].time (the time column)")
@@ -480,7 +549,13 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
                             moments=sorted(cl.moments or [0.5, 2.0, 10.0, 25.0, 40.0]),
                             window=2 * math.pi if cl.window is None else cl.window)
     checks = _checks(doc, d, runs, dia, base)
-    verdict = VerdictSpec(**(doc.verdict.given() if doc.verdict else {}))
+    vkw = doc.verdict.given() if doc.verdict else {}
+    if "replay" in vkw:
+        rp = _resolve(base, vkw["replay"])
+        if not rp.is_file():
+            raise ConfigError(f"{src}: [verdict].replay {vkw['replay']!r}: no such file ({rp})")
+        vkw["replay"] = rp
+    verdict = VerdictSpec(**vkw)
     sweep_dir: Path | None = None
     if doc.robustness is not None:
         sweep_dir = _resolve(base, doc.robustness.sweep)
