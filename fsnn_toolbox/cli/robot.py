@@ -61,8 +61,10 @@ def _fit(args: argparse.Namespace) -> int:
     from ._guard import guard_outputs
 
     guard_outputs([("-o", args.output)], [("SPEC.toml", args.spec)])
+    from .._progress import say
+
     spec = load_robot_spec(args.spec)
-    model = fit_robot(spec)
+    model = fit_robot(spec, progress=lambda m: say(f"fsnn robot fit: {m}"))
     model.save(args.output)
     joints = list(model.joint_names)
     fs, lin = model.fits["fsnn"], model.fits["linear"]

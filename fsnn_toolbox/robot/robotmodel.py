@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -334,7 +334,8 @@ def load_robot_model(path: str | os.PathLike[str]) -> RobotModel:
     return RobotModel.from_dict(d, str(p))
 
 
-def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> RobotModel:
+def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None,
+              progress: Callable[[str], None] | None = None) -> RobotModel:
     """Identify an arm from the runs of a robot spec.
 
     Parameters
@@ -342,6 +343,8 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> Rob
     spec : RobotSpec
     logs : sequence of RobotLog, optional
         Already-read runs (default: read ``spec.runs``).
+    progress : callable, optional
+        Called with one line per stage (the CLI prints them on stderr).
 
     Returns
     -------
@@ -352,22 +355,29 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> Rob
     arm = Arm.from_urdf(spec.urdf, joints=spec.joints, flange=spec.flange)
     if any(r.payload_mass > 0 for r in spec.runs) and arm.flange is None:
         arm.payload_params(1.0)  # raises the one message: the URDF has no flange frame for the payload
+    say = progress or (lambda _m: None)
     if logs is None:
         logs = [read_robot_log(r.path, spec.layout, n_joints=arm.n_joints, drive_gains=spec.drive_gains,
                                payload_mass=r.payload_mass, payload_com=r.payload_com, label=r.label)
                 for r in spec.runs]
     runs = [RunRegressors.build(arm, lg, armature=spec.armature) for lg in logs]
+    # the first line once the input is read (a bad input stays a one-line error)
+    say(f"{len(logs)} run(s), {sum(lg.n_samples for lg in logs)} samples of {arm.n_joints} joints")
     names = [*arm.param_names, *(f"{j}.armature" for j in arm.joint_names)]
     base = base_parameters(np.concatenate([rr.W.reshape(-1, rr.W.shape[2]) for rr in runs]), names)
     fits = {}
     kinds = ("fsnn", "linear")
     payloads = sorted({r.payload_mass for r in logs if r.payload_mass > 0}) if spec.payload == "identify" else []
     for k in kinds:
+        n_cand = len(spec.friction.ridge) * (len(spec.friction.n_harmonics) if k == "fsnn" else 1)
+        say(f"{k} friction: {n_cand} candidate(s) x {spec.friction.folds} folds"
+            + (" (shape-constrained QPs)" if k == "fsnn" and spec.friction.shape else ""))
         fits[k] = fit_friction_model(k, runs, base, spec.friction, arm.joint_names, filtered=spec.filter_torque,
                                      payloads=payloads)
         if spec.physical:
             from .idim import make_physical
 
+            say(f"{k} friction: physically consistent solve (IPOPT)")
             fits[k] = make_physical(fits[k], runs, base, arm.nominal_params(), filtered=spec.filter_torque)
     model = RobotModel(name=spec.name, arm=arm, drive_gains=spec.drive_gains, layout=spec.layout,
                        armature=spec.armature, base=base, fits=fits, friction_spec=spec.friction,
