@@ -455,3 +455,16 @@ def test_identified_payload_centre(tmp_path: Path) -> None:
     ident.save(p)
     back = load_robot_model(p)
     assert back.fits["fsnn"].payload_masses == (1.2,)
+
+
+def test_cli_compare_payload_per_log(linear_arm: tuple[Path, object], tmp_path: Path,
+                                     capsys: pytest.CaptureFixture[str]) -> None:
+    d, model = linear_arm
+    model.save(tmp_path / "m.json")  # type: ignore[attr-defined]
+    rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), str(d / "b.csv"),
+                        "--payload", "0,0.7", "--json")
+    assert rc == 0, err
+    runs = json.loads(out)["runs"]
+    assert [r["payload_mass"] for r in runs] == [0.0, 0.7] and max(runs[1]["rel_err_percent"]) < 4.5
+    rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--payload", "1,2")
+    assert rc == 2 and "2 masses for 1 logs" in err

@@ -31,8 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                        description="Predict each joint's torque of logged runs; score against the log.")
     c.add_argument("model", type=input_path, metavar="MODEL.json", help="model file from fsnn robot fit")
     c.add_argument("logs", type=input_path, nargs="+", metavar="LOG", help="runs of the same robot")
-    c.add_argument("--payload", type=finite_float, default=0.0, metavar="KG",
-                   help="payload mass at the flange during these runs (kg; default 0)")
+    c.add_argument("--payload", default="0", metavar="KG[,KG...]",
+                   help="payload mass at the flange during these runs (kg; default 0): one value for "
+                        "every log, or one per log, comma-separated")
     c.add_argument("--simulate", type=int, default=0, metavar="N",
                    help="also simulate N short windows per log from the logged state, driven by the logged "
                         "torque (forward dynamics; Pinocchio's aba for a physically consistent model)")
@@ -102,12 +103,9 @@ def _compare(args: argparse.Namespace) -> int:
         from ..errors import ParameterError
 
         raise ParameterError(f"--plot {args.plot!r}: the figure must be .svg, .png or .pdf")
-    if args.payload < 0:
-        from ..errors import ParameterError
-
-        raise ParameterError(f"--payload must be a mass >= 0 kg, got {args.payload}")
+    masses = _payloads(args.payload, len(args.logs))
     model = load_robot_model(args.model)
-    preds = [model.predict(model.read_log(p, payload_mass=args.payload)) for p in args.logs]
+    preds = [model.predict(model.read_log(p, payload_mass=m)) for p, m in zip(args.logs, masses)]
     runs = [p.to_dict() for p in preds]
     if args.simulate:
         from ..errors import ParameterError
@@ -160,6 +158,25 @@ def _compare(args: argparse.Namespace) -> int:
 
     emit(args, payload, human)
     return 0
+
+
+def _payloads(text: str, n: int) -> list[float]:
+    """``--payload``: one mass for every log or one per log (kg, >= 0)."""
+    import math
+
+    from ..errors import ParameterError
+
+    try:
+        vals = [float(x) for x in str(text).split(",")]
+    except ValueError:
+        raise ParameterError(f"--payload must be masses in kg, comma-separated, got {text!r}") from None
+    if not all(math.isfinite(v) and v >= 0 for v in vals):
+        raise ParameterError(f"--payload must be masses >= 0 kg, got {text!r}")
+    if len(vals) == 1:
+        return vals * n
+    if len(vals) != n:
+        raise ParameterError(f"--payload gives {len(vals)} masses for {n} logs (one for all, or one per log)")
+    return vals
 
 
 def _pooled(preds: list[Any]) -> Any:
