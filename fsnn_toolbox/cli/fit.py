@@ -237,6 +237,12 @@ def _human(ident, selected=None, validation=None, *, out: str) -> str:  # noqa: 
             lines.append("  " + info.summary()
                          + (" (least-squares fit, before the simulation refinement)"
                             if ident.criterion == "simulation" else ""))
+        cons = getattr(res.model, "constraints_", None)
+        if cons is not None and ident.criterion == "simulation":
+            act = cons.active(res.model.weights_, rtol=1e-6)
+            lines.append("  after the simulation refinement: "
+                         + (", ".join(f"{k} {v}" for k, v in sorted(act.items())) or "none")
+                         + f" of {cons.n_rows} rows active (violation {cons.violation(res.model.weights_):.2g})")
     od = _outside(res)
     lines.append(f"  outside the fitted domain (edge value held): estimation {100 * od['estimation']:.3g} %, "
                  f"validation {100 * od['validation']:.3g} % of samples")
