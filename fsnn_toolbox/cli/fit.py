@@ -96,6 +96,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="with --exclude-transitions: |first input| < V counts as stuck (default 2 %% of its max)",
     )
     p.add_argument(
+        "--stick-band",
+        choices=["events"],
+        default=None,
+        help="two-stage fit of a stick-slip log (with --exclude-transitions): the inertia on "
+        "the sliding samples, then the friction curve on every sample but the stuck "
+        "intervals, its one-sided limits at rest pinned to F(0+-) from the breakaway events",
+    )
+    p.add_argument(
         "--jump",
         action="append",
         default=[],
@@ -179,6 +187,10 @@ def _human(ident, selected=None, validation=None, *, out: str) -> str:  # noqa: 
             f"{res.document['data']['exclude_transitions']:g} s of {d['n_transitions']} stick/slip "
             f"transitions (stuck: |{res.inputs[0]}| < {d['stick_velocity']:.4g})"
         )
+    if res.stick_band is not None:
+        lines.append(f"  {res.stick_band.summary(tu)}")
+        for stage in res.stages.values():
+            lines.append(f"  stage on {stage['rows']} samples: {stage['what']}")
     idf = res.identifiability
     if idf is not None:
         lines.append(f"  identifiability: {idf.summary()}")
@@ -186,6 +198,7 @@ def _human(ident, selected=None, validation=None, *, out: str) -> str:  # noqa: 
         lines.append(f"  linear term {name}: {coef:.6g} {show_unit(un['linear_coefficients'].get(name, ''))}")
     hdr = (f"  {'part':<11}{'n':>8}{'RMSE [' + tu + ']':>16}{'FIT %':>9}{'R2':>9}{'rel.err %':>11}"
            f"{'max|err| [' + tu + ']':>18}")
+    lines.append("  one step, all samples of each part:")
     lines.append(hdr)
     for part in ("estimation", "validation"):
         m = d["metrics"][part]
@@ -343,6 +356,14 @@ def run(args: argparse.Namespace) -> int:
     args.epochs = 100 if args.epochs is None else args.epochs
     args.seed = 0 if args.seed is None else args.seed
     args.jump_kind = args.jump_kind or "sign"
+    if args.oe_window is not None:
+        if args.criterion != "simulation":
+            raise ParameterError("--oe-window is a setting of --criterion simulation (it does nothing "
+                                 "with --criterion equation)")
+        import math
+
+        if not (math.isfinite(args.oe_window) and args.oe_window > 0):
+            raise ParameterError(f"--oe-window must be a finite number of seconds > 0, got {args.oe_window!r}")
     guard_outputs([("-o", args.output)], [("DATA.csv", args.data)])
 
     if args.oe_max_nfev < 1:
@@ -377,6 +398,7 @@ def run(args: argparse.Namespace) -> int:
         exclude_below=args.exclude_below,
         exclude_transitions=args.exclude_transitions,
         stick_velocity=args.stick_velocity,
+        stick_band=args.stick_band,
         n_harmonics=args.harmonics,
         form=args.form,
         method=args.method,
@@ -389,6 +411,13 @@ def run(args: argparse.Namespace) -> int:
         random_state=args.seed,
         **shape_kw,
     )
+    validation = None
+    if args.validate:
+        # scored before the model is written: a log that cannot be used leaves no file
+        from ..ident import validate_on_logs
+        from ..model.modelfile import model_from_dict
+
+        validation = validate_on_logs(model_from_dict(res.fit.document, source=str(args.output)), args.validate)
     res.save(args.output)
     payload = {"model": str(args.output), **res.to_dict()}
     info = getattr(res.fit.model, "shape_info_", None)
@@ -396,12 +425,6 @@ def run(args: argparse.Namespace) -> int:
                         "smoothness": float(args.smoothness),
                         "solve": info.to_dict() if info is not None else None}
     payload["selection"] = selected.to_dict() if selected is not None else None
-    validation = None
-    if args.validate:
-        from ..ident import validate_on_logs
-        from ..model.modelfile import model_from_dict
-
-        validation = validate_on_logs(model_from_dict(res.fit.document, source=str(args.output)), args.validate)
     payload["validation_logs"] = validation
     payload["outside_domain_fraction"] = _outside(res.fit)
     ident_info = (res, selected, validation)

@@ -130,6 +130,12 @@ class FitSpec:
     stick_velocity : float or None
         Stuck band ``|velocity| < stick_velocity`` of the transitions and of the slipping
         samples that ``fit_quality`` judges (default 2 % of the largest ``|velocity|``).
+    stick_band : {"events"} or None
+        The two-stage fit (:func:`fsnn_toolbox.model.workflow.fit_log`'s ``stick_band``):
+        the inertia on the sliding samples, the friction on every sample but the stuck
+        intervals, the static band from the breakaway events.
+    min_stuck : float or None
+        Shortest stuck interval of an event, s.
     learning_rate_fraction : float
         Delta-rule rate as a fraction of ``eta_max_sample`` (the paper: 0.25).
     delta_epochs : int
@@ -162,6 +168,8 @@ class FitSpec:
     exclude_below: float | None = None
     exclude_transitions: float | None = None
     stick_velocity: float | None = None
+    stick_band: str | None = None
+    min_stuck: float | None = None
     learning_rate_fraction: float = DEFAULT_LEARNING_RATE_FRACTION
     delta_epochs: int = 20
     random_state: int = 0
@@ -220,6 +228,25 @@ class VerdictSpec:
     improvement_factor : float
         ``improvement_over_pd`` passes when PD alone's RMS error over the last window is at
         least this many times the adaptive run's.
+    whiteness_decimation : int or None
+        Decimation of the residual tests; default ``fs / cutoff`` of the derivative filter
+        (the rate at which the derived signals' samples are about independent; 1 when the
+        log's velocity is not derived).
+    stick_band_tolerance : float
+        ``stick_band`` passes when the model's ``F(0+)`` and ``F(0-)`` are each within this
+        relative deviation of the breakaway events' (default 0.1).
+    low_speed_velocity : float or None
+        ``low_speed_error`` judges the slipping samples with ``|v|`` below this (velocity
+        unit; default 5 % of the log's largest ``|v|``).
+    low_speed_max : float or None
+        Largest RMS friction error there (force unit; default 10 % of the events' mean
+        breakaway level, else of the largest ``|target|``).
+    simulation_fit_min : float
+        ``simulation_fit`` passes when the simulation's FIT is at least this (%).
+    replay : Path or None
+        A scenario with a ``[replay]`` table and a ``[plant] model``: the log's own loop,
+        replayed on the fitted model for ``simulation_fit`` (a closed-loop log); without it,
+        the free run from the logged drive.
     """
 
     fit_min_percent: float = 90.0
@@ -227,6 +254,12 @@ class VerdictSpec:
     whiteness_lags: int = 25
     inertia_tolerance: float = 0.05
     improvement_factor: float = 2.0
+    whiteness_decimation: int | None = None
+    stick_band_tolerance: float = 0.1
+    low_speed_velocity: float | None = None
+    low_speed_max: float | None = None
+    simulation_fit_min: float = 90.0
+    replay: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -283,7 +316,9 @@ class Recipe:
         Seed of everything random (delta-rule shuffling, certificate starts).
     data : DataSpec
     fit : FitSpec
-    checks : ChecksSpec
+    checks : ChecksSpec or None
+        None for an identification-only recipe (no ``[checks]``, no closed-loop run): the
+        verdict then holds the identification checks alone.
     closed_loop : ClosedLoopSpec
     verdict : VerdictSpec
         Limits of the verdict's identification and closed-loop checks.
@@ -310,7 +345,7 @@ class Recipe:
     seed: int
     data: DataSpec
     fit: FitSpec
-    checks: ChecksSpec
+    checks: ChecksSpec | None
     closed_loop: ClosedLoopSpec
     source: Path
     sha256: str = ""
@@ -364,9 +399,12 @@ _R_LOOP_KINDS = ("pd", "inverse_dynamics", "pd_fsnn", "regressor", "exact")
 
 
 def _checks(doc: RecipeFile, d: dict[str, Any], runs: list[RunSpec], dia: _Dialect,
-            base: Path) -> ChecksSpec:
-    """``[checks]``, its design values defaulted to the scenario it checks."""
-    ck = doc.checks.given()
+            base: Path) -> ChecksSpec | None:
+    """``[checks]``, its design values defaulted to the scenario it checks; None for an
+    identification-only recipe (no ``[checks]`` table and no closed-loop run)."""
+    if doc.checks is None and not runs:
+        return None
+    ck = doc.checks.given() if doc.checks is not None else {}
     name = _scenario_ref(dia, "checks", "scenario", ck["scenario"], base) if "scenario" in ck else (
         runs[0].scenario if runs else None)
     notices: list[str] = []
@@ -494,6 +532,12 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
     fit = FitSpec(**fit_kw, random_state=seed)
     if fit.exclude_transitions is not None and data.time is None:
         raise ConfigError(f"{src}: [fit].exclude_transitions needs [data].time (the time column)")
+    if fit.stick_band is not None and (fit.exclude_transitions is None or not fit.jump
+                                       or fit.method != "lstsq"):
+        raise ConfigError(f"{src}: [fit].stick_band = 'events' is the two-stage least-squares fit: "
+                          "it needs [fit].exclude_transitions, a [fit].jump input and method 'lstsq'")
+    if fit.min_stuck is not None and fit.stick_band is None:
+        raise ConfigError(f"{src}: [fit].min_stuck is only used with [fit].stick_band")
 
     cl = doc.closed_loop or ClosedLoopTable.model_validate({})
     runs = []
@@ -505,7 +549,13 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
                             moments=sorted(cl.moments or [0.5, 2.0, 10.0, 25.0, 40.0]),
                             window=2 * math.pi if cl.window is None else cl.window)
     checks = _checks(doc, d, runs, dia, base)
-    verdict = VerdictSpec(**(doc.verdict.given() if doc.verdict else {}))
+    vkw = doc.verdict.given() if doc.verdict else {}
+    if "replay" in vkw:
+        rp = _resolve(base, vkw["replay"])
+        if not rp.is_file():
+            raise ConfigError(f"{src}: [verdict].replay {vkw['replay']!r}: no such file ({rp})")
+        vkw["replay"] = rp
+    verdict = VerdictSpec(**vkw)
     sweep_dir: Path | None = None
     if doc.robustness is not None:
         sweep_dir = _resolve(base, doc.robustness.sweep)

@@ -81,6 +81,9 @@ class FitTable(Table):
     exclude_below: Pos = None
     exclude_transitions: Pos = None
     stick_velocity: Pos = None
+    stick_band: Annotated[str, OneOf(("events",))] | None = Field(
+        None, description="'events': the two-stage fit, the static band from the breakaway events")
+    min_stuck: Pos = None
     learning_rate_fraction: float | None = Field(None, gt=0, le=1, allow_inf_nan=False,
                                                  description="a finite number > 0 and <= 1")
     delta_epochs: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")
@@ -154,6 +157,14 @@ class VerdictTable(Table):
     whiteness_lags: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")
     inertia_tolerance: Pos = None
     improvement_factor: Pos = None
+    whiteness_decimation: int | None = Field(None, ge=1, le=10000,
+                                             description="an integer in [1, 10000]")
+    stick_band_tolerance: Pos = None
+    low_speed_velocity: Pos = None
+    low_speed_max: Pos = None
+    simulation_fit_min: float | None = Field(None, le=100, allow_inf_nan=False,
+                                             description="a finite number <= 100")
+    replay: Str = None
 
 
 class RobustnessTable(Table):
@@ -188,7 +199,7 @@ class RecipeFile(Table):
     report: ReportTable
     data: DataTable
     fit: FitTable
-    checks: ChecksTable
+    checks: ChecksTable | None = None
     closed_loop: ClosedLoopTable | None = None
     verdict: VerdictTable | None = None
     robustness: RobustnessTable | None = None

@@ -1,0 +1,129 @@
+"""Validation by simulation: the identified arm driven by the logged torque over short windows.
+
+A physically consistent model (``[fit] physical = true``) is a rigid-body arm: its forward
+dynamics is Pinocchio's articulated-body algorithm (``aba``) on the identified link inertias
+and rotor inertias (the payload added to the flange's link), with the friction subtracted
+from the logged torque.  Otherwise the base parameters are not a full set of link inertias, so the forward dynamics is built
+from the identified inverse dynamics itself: ``T(q, q', q'') = W(q, q', q'') beta + payload +
+friction`` is affine in ``q''``, so ``M(q) = [T(q, q', e_k) - T(q, q', 0)]_k`` and
+``q'' = M^-1 (tau_log - T(q, q', 0))``.  Semi-implicit Euler with ``substeps`` per log sample;
+a window starts from the logged state.  An ``M`` that is not positive definite (the base
+parameters of a poorly excited arm can give one) is a :class:`~fsnn_toolbox.errors.SimulationError`.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..errors import SimulationError
+from .idim import RunRegressors, design_matrix
+from .logs import RobotLog
+
+__all__ = ["simulate_window", "simulate_windows"]
+
+
+def _torque(model: Any, kind: str, log: RobotLog, q: NDArray[np.float64], v: NDArray[np.float64],
+            a: NDArray[np.float64]) -> NDArray[np.float64]:
+    n = q.shape[0]
+    sub = RobotLog(log.label, np.zeros(n), q, v, a, np.zeros_like(q), np.zeros_like(q), log.payload_mass,
+                   log.payload_com)
+    rr = RunRegressors.build(model.arm, sub, armature=model.armature)
+    fit = model.fits[kind]
+    return np.asarray(design_matrix(rr, model.base, fit.friction) @ fit.theta + rr.payload)
+
+
+def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, kind: str = "fsnn",
+                    substeps: int = 10) -> dict[str, Any]:
+    """Simulate ``n_samples`` log samples from sample ``start`` driven by the logged torque.
+
+    Parameters
+    ----------
+    model : RobotModel
+    log : RobotLog
+    start, n_samples : int
+        The window, in samples of the log.
+    kind : {"fsnn", "linear"}
+    substeps : int
+        Integration steps per log sample.
+
+    Returns
+    -------
+    dict
+        ``t`` (s), ``q`` (simulated, rad, shape (n_samples, n_joints)), ``q_log`` and
+        ``rms_rad`` (per joint) and ``method`` (``"aba"`` or ``"regressor"``).
+    """
+    nj = log.q.shape[1]
+    fit = model.fits[kind]
+    aba = None
+    if fit.standard is not None:
+        from .arm import pinocchio
+
+        pin = pinocchio()
+        arm = model.arm
+        pi = fit.standard[:10 * nj] + arm.payload_params(log.payload_mass, log.payload_com)
+        pm = arm._model_with(pi, fit.standard[10 * nj:])
+        pd = pm.createData()
+        inv = np.empty_like(arm.order)
+        inv[arm.order] = np.arange(arm.order.size)
+        w_f = fit.split(model.n_base)[1]
+
+        def aba(q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
+            f = np.array([fr.features(v[j:j + 1], q[j:j + 1])[0] @ w_f[j] for j, fr in enumerate(fit.friction)])
+            return np.asarray(pin.aba(pm, pd, q[inv], v[inv], (tau - f)[inv]))[arm.order]
+    stop = min(start + n_samples, log.n_samples)
+    q = log.q[start].copy()
+    v = log.v[start].copy()
+    dt = float(log.t[1] - log.t[0]) / substeps
+    eye = np.eye(nj)
+    out = np.empty((stop - start, nj))
+    for k in range(start, stop):
+        out[k - start] = q
+        for s in range(substeps):
+            frac = s / substeps
+            tau = log.tau[k] if k + 1 >= stop else (1 - frac) * log.tau[k] + frac * log.tau[k + 1]
+            if aba is not None:
+                acc = aba(q, v, tau)
+                v = v + dt * acc
+                q = q + dt * v
+                continue
+            Q = np.repeat(q[None, :], nj + 1, axis=0)
+            V = np.repeat(v[None, :], nj + 1, axis=0)
+            A = np.vstack([np.zeros(nj), eye])
+            T = _torque(model, kind, log, Q, V, A)
+            M = (T[1:] - T[0]).T
+            try:
+                acc = np.linalg.solve(M, tau - T[0])
+            except np.linalg.LinAlgError:
+                raise SimulationError(f"{log.label}: the identified mass matrix is singular at sample {k}") from None
+            if np.any(np.linalg.eigvalsh(0.5 * (M + M.T)) <= 0):
+                raise SimulationError(f"{log.label}: the identified mass matrix is not positive definite at "
+                                      f"sample {k} (the base parameters are not a physical arm there)")
+            v = v + dt * acc
+            q = q + dt * v
+    ql = log.q[start:stop]
+    return {"t": log.t[start:stop], "q": out, "q_log": ql,
+            "rms_rad": np.sqrt(np.mean((out - ql) ** 2, axis=0)).tolist(),
+            "method": "aba" if aba is not None else "regressor"}
+
+
+def simulate_windows(model: Any, log: RobotLog, n_windows: int, window: float, *, substeps: int = 5) -> dict[str, Any]:
+    """``n_windows`` windows of ``window`` seconds, evenly spread over the log, for both models.
+
+    Returns
+    -------
+    dict
+        ``window_s``, ``starts`` (sample indices), ``method`` and per model (``fsnn``,
+        ``linear``) ``rms_rad``: each joint's position RMS averaged over the windows.
+    """
+    n = max(2, int(round(window * log.fs)))
+    last = max(log.n_samples - n, 0)
+    starts = [int(round(x)) for x in np.linspace(0, last, n_windows)] if n_windows > 1 else [last // 2]
+    out: dict[str, Any] = {"window_s": n / log.fs, "starts": starts}
+    for kind in model.fits:
+        rms = [simulate_window(model, log, s0, n, kind=kind, substeps=substeps) for s0 in starts]
+        out["method"] = rms[0]["method"]
+        out[kind] = {"rms_rad": np.mean([r["rms_rad"] for r in rms], axis=0).tolist()}
+    return out
