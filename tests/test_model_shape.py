@@ -213,3 +213,16 @@ def test_recipe_fit_keys(tmp_path):
         p.write_text(base.format(extra=extra), encoding="utf-8")
         with pytest.raises(ConfigError, match=msg):
             load_recipe(p)
+
+
+def test_partial_fit_and_clone_keep_the_shape():
+    from sklearn.base import clone
+
+    v = RNG.uniform(-1, 1, 2000)
+    y = np.sign(v) * (1 + 0.5 * np.abs(v)) + RNG.normal(0, 0.05, v.size)
+    spec = ShapeSpec.parse("monotone_from=0.15,bias")
+    m = FSNNRegressor(8, shape=spec, domain=[(-1.05, 1.05)])
+    m.partial_fit(v[:1000, None], y[:1000]).partial_fit(v[1000:, None], y[1000:])
+    full = clone(m).fit(v[:, None], y)
+    assert full.shape == spec and m.constraints_.violation(m.weights_) < 1e-6
+    assert np.allclose(m.weights_, full.weights_, atol=1e-6)
