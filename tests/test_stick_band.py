@@ -147,3 +147,15 @@ def test_cli_fit_writes_the_band(tmp_path, capsys) -> None:  # noqa: ANN001
     assert json.loads((tmp_path / "m.json").read_text())["stick_band"]["n_plus"] >= 5
     assert main([*args, "--criterion", "simulation"]) == 2
     assert "stick_band" in capsys.readouterr().err
+
+
+def test_two_stage_with_shape_constraints_keeps_the_pins(loaded) -> None:  # noqa: ANN001
+    """With a shape (fric's QP) the pins at rest join the constraints as equalities."""
+    res = fit_dataset(loaded, **KW, exclude_transitions=0.05, n_harmonics=5, form="tensor",
+                      jump=["velocity"], jump_kind="stribeck", stick_band="events",
+                      shape="dissipative,stick_band=0.036")
+    b = res.stick_band
+    lo, hi = res.model.predict(np.array([[-1e-12, 0.0], [1e-12, 0.0]]))
+    assert lo == pytest.approx(b.f0_minus, abs=1e-6) and hi == pytest.approx(b.f0_plus, abs=1e-6)
+    assert res.model.linear_coef_[0] == pytest.approx(res.stages["inertia"]["coefficients"]["acceleration"])
+    assert "stick_band" in res.model.constraints_.eq_labels

@@ -18,8 +18,9 @@ tutorial
 3. compares both curves with the true friction below 0.1 rad/s;
 4. replays the logged loop (its multisine and sampled PD) on each fitted model.
 
-The shape constraints of ``fsnn fit --shape`` (dissipative, monotone beyond the Stribeck
-velocity) are a separate option of the fit; they are not used here.
+The shape constraints of ``fsnn fit --shape`` combine with the two-stage fit (the pins join
+the QP as equalities); on this log ``dissipative,monotone_from=0.2`` leaves the QP infeasible
+(qpOASES says so), so they are not shown here.
 """
 
 # %%

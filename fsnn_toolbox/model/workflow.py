@@ -643,13 +643,29 @@ def _friction_stage(full: Dataset, stage1: FSNNRegressor, path: Any, *, target: 
         rows.append(phi)
         rhs.append(float(f0))
     A, b = np.array(rows), np.array(rhs)
-    G = model._ne.full_gram() + model.ridge * np.eye(nb + coef.size)
-    r = model._ne.rhs
-    kkt = np.block([[G, A.T], [A, np.zeros((A.shape[0], A.shape[0]))]])
-    import scipy.linalg
+    ne = model._ne
+    cons = getattr(model, "constraints_", None)
+    pen = getattr(model, "_penalty", None)
+    if cons is not None or pen is not None:
+        # the shaped fit: the pins join the shape's constraints in its QP
+        from .shape import ShapeConstraints, solve_shaped_normal
 
-    sol = scipy.linalg.lstsq(kkt, np.concatenate([r, b]), lapack_driver="gelsy")[0]
-    model.weights_ = np.ascontiguousarray(sol[: nb + coef.size])
+        n = nb + coef.size
+        pins = ShapeConstraints(np.zeros((0, n)), np.zeros(0), A, b, eq_labels=("stick_band",) * len(b))
+        cons = pins if cons is None else cons.stack(pins)
+        w, model.shape_info_ = solve_shaped_normal(
+            ne.full_gram(), ne.rhs, cons, ridge=float(model.ridge),
+            penalty=None if pen is None else float(model.smoothness) * ne.n_samples * pen,
+            smoothness=float(model.smoothness))
+        model.constraints_ = cons
+        model.weights_ = np.ascontiguousarray(w)
+    else:
+        import scipy.linalg
+
+        G = ne.full_gram() + model.ridge * np.eye(nb + coef.size)
+        kkt = np.block([[G, A.T], [A, np.zeros((A.shape[0], A.shape[0]))]])
+        sol = scipy.linalg.lstsq(kkt, np.concatenate([ne.rhs, b]), lapack_driver="gelsy")[0]
+        model.weights_ = np.ascontiguousarray(sol[: nb + coef.size])
     model.jump_effect_ = None  # the unconstrained fit's figure: not this solution's
     stages = {
         "inertia": {"rows": n_stage1, "what": "linear terms, least squares on the sliding samples "
