@@ -212,3 +212,23 @@ def test_exclude_transitions_needs_a_time_column(tmp_path: Path) -> None:
          "checks": {"inertia": 1.0, "kv": 1.0, "lam": 1.0}}
     with pytest.raises(ConfigError, match=r"\[fit\].exclude_transitions needs \[data\].time"):
         recipe_from_dict(d, tmp_path / "r.toml")
+
+
+@pytest.mark.slow
+def test_identification_only_recipe_on_emps_builds_without_checks(tmp_path: Path,
+                                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    """No controller, no [checks]: the verdict is the identification's alone, and a check the
+    log does not allow is a skipped row that says why."""
+    recipe = ROOT / "reports" / "emps_ident.toml"
+    assert "\n[checks]" not in recipe.read_text(encoding="utf-8")
+    rc = main(["report", str(recipe), "--out", str(tmp_path), "--format", "html", "--quiet", "--json"])
+    d = json.loads(capsys.readouterr().out)
+    assert rc in (0, 3) and (tmp_path / "emps_ident.html").is_file()
+    assert {c["section"] for c in d["checks"]} == {"identification"}
+    rows = {c["name"]: c for c in d["checks"]}
+    assert rows["inertia"]["skipped"] and "no [checks].inertia" in rows["inertia"]["detail"]
+    assert rows["simulation_fit"]["passed"] and not rows["simulation_fit"]["skipped"]
+    assert "free run" in rows["simulation_fit"]["detail"]
+    assert (rc == 0) == all(c["passed"] for c in d["checks"])
+    html = (tmp_path / "emps_ident.html").read_text(encoding="utf-8")
+    assert "identification-only recipe" in html and "skipped" in html
