@@ -159,3 +159,23 @@ def test_two_stage_with_shape_constraints_keeps_the_pins(loaded) -> None:  # noq
     assert lo == pytest.approx(b.f0_minus, abs=1e-6) and hi == pytest.approx(b.f0_plus, abs=1e-6)
     assert res.model.linear_coef_[0] == pytest.approx(res.stages["inertia"]["coefficients"]["acceleration"])
     assert "stick_band" in res.model.constraints_.eq_labels
+
+
+def test_exported_c_has_the_events_band(two_stage, tmp_path) -> None:  # noqa: ANN001
+    """The C export evaluates the pinned curve: its one-sided limits at rest are the band."""
+    import ctypes
+
+    from fsnn_toolbox.export import compile_shared, export_c, find_c_compiler, load_model_library
+    from tests._support import require
+
+    cc = find_c_compiler()
+    if cc is None:
+        require(False, "a C compiler (cc, gcc or clang)", "apt-get install gcc libc6-dev")
+    res = export_c(two_stage.model, tmp_path, name="bw")
+    lib = load_model_library(compile_shared([res.source], tmp_path / "libbw.so", cc=cc), res)
+    out = []
+    for v in (-1e-12, 1e-12):
+        x = np.array([v, 0.0])
+        out.append(lib.bw_predict(x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))))
+    b = two_stage.stick_band
+    assert out[0] == pytest.approx(b.f0_minus, abs=1e-9) and out[1] == pytest.approx(b.f0_plus, abs=1e-9)
