@@ -34,14 +34,15 @@ def _friction(v: np.ndarray, j: int, kind: str) -> np.ndarray:
 
 
 def _write_run(path: Path, seed: int, *, kind: str = "linear", payload: float = 0.0, n: int = 3000,
-               cut_last: bool = False) -> None:
+               cut_last: bool = False, payload_com: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
     """A jittered headerless log: t, q1, q2, v1, v2, current1, current2."""
     rng = np.random.default_rng(seed)
     model = pin.buildModelFromUrdf(str(URDF))
     if payload:
         fid = model.getFrameId("flange")
         fr = model.frames[fid]
-        model.appendBodyToJoint(fr.parentJoint, pin.Inertia(payload, np.zeros(3), np.zeros((3, 3))), fr.placement)
+        model.appendBodyToJoint(fr.parentJoint, pin.Inertia(payload, np.array(payload_com), np.zeros((3, 3))),
+                                fr.placement)
     data = model.createData()
     t = 0.01 * np.arange(n) + rng.uniform(-0.002, 0.002, n)
     t[0] = 0.0
@@ -241,10 +242,20 @@ def test_bad_input_table(linear_arm: tuple[Path, object], tmp_path: Path, capsys
     t = _spec(tmp_path, run).read_text().replace("current = [6, 7]", "current = [6, 40]")
     (tmp_path / "col.toml").write_text(t)
     _bad(capsys, tmp_path / "col.toml", tmp_path, "no column 40")
-    _bad(capsys, _spec(tmp_path, [(str(d / "b.csv"), 0.7)], robot_extra=""), tmp_path,
-         "has a payload but robot.flange")
+    noflange = tmp_path / "noflange.urdf"
+    noflange.write_text(URDF.read_text().replace('"flange"', '"hand_link"'))
+    _bad(capsys, _spec(tmp_path, [(str(d / "b.csv"), 0.7)], robot_extra="", urdf=str(noflange)), tmp_path,
+         "a payload needs the flange frame it hangs on")
     _bad(capsys, _spec(tmp_path, [(str(d / "b.csv"), 0.7)], robot_extra='flange = "hand"'), tmp_path,
          "no frame 'hand'")
+
+
+def test_the_issue_spec_form_is_accepted(tmp_path: Path, linear_arm: tuple[Path, object]) -> None:
+    """The issue's spec (no flange key, a payload run) reads; the flange is found by name."""
+    d, _ = linear_arm
+    spec = load_robot_spec(_spec(tmp_path, [(str(d / "a.csv"), 0.0), (str(d / "b.csv"), 0.7)], robot_extra=""))
+    assert spec.flange is None and spec.runs[1].payload_mass == 0.7
+    assert Arm.from_urdf(spec.urdf).flange == "flange"
 
 
 def test_spec_errors_name_the_key(tmp_path: Path) -> None:
@@ -392,3 +403,55 @@ def test_cli_compare_simulate(linear_arm: tuple[Path, object], tmp_path: Path,
     sim = json.loads(out)["runs"][0]["simulation"]
     assert sim["method"] == "regressor" and len(sim["starts"]) == 2
     assert max(sim["linear"]["rms_rad"]) < 0.02
+
+
+def test_cli_compare_plot(linear_arm: tuple[Path, object], tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    d, model = linear_arm
+    model.save(tmp_path / "m.json")  # type: ignore[attr-defined]
+    rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--plot",
+                        str(tmp_path / "f.svg"))
+    assert rc == 0, err
+    assert "<svg" in (tmp_path / "f.svg").read_text()[:2000] and "rel_err_percent FSNN" in out
+    rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--plot",
+                        str(tmp_path / "f.gif"))
+    assert rc == 2 and ".svg, .png or .pdf" in err and not (tmp_path / "f.gif").exists()
+
+
+def test_a_joint_that_never_moves_in_the_fit(tmp_path: Path) -> None:
+    """Fitting on a run where joint 2 stands still works (its friction stays unidentified,
+    not an error) and still predicts joint 1."""
+    _write_run(tmp_path / "m.csv", 31, n=1500)
+    rows = [r.split(",") for r in (tmp_path / "m.csv").read_text().splitlines()]
+    for r in rows:
+        r[2], r[4] = "0.3", "0.0"  # q2 fixed, its logged velocity 0; its current as it was
+    (tmp_path / "still.csv").write_text("\n".join(",".join(r) for r in rows) + "\n")
+    model = fit_robot(load_robot_spec(_spec(tmp_path, [("still.csv", 0.0)],
+                                            extra="[friction]\nn_harmonics = 2\nridge = 1e-6")))
+    f = model.predict(model.read_log(tmp_path / "still.csv")).figures()
+    assert np.isfinite(f["fsnn"]["rel_err_percent"]).all()
+
+
+def test_identified_payload_centre(tmp_path: Path) -> None:
+    """A payload whose centre is 12 cm off the flange: taken as a point mass at the flange it
+    leaves a torque error on an unseen loaded run; identified ([fit] payload = "identify") its
+    first moment comes out near the truth (1.2 kg x (0.12, 0, 0.05) m) and the error halves."""
+    com = (0.12, 0.0, 0.05)
+    _write_run(tmp_path / "u.csv", 41)
+    _write_run(tmp_path / "l.csv", 42, payload=1.2, payload_com=com)
+    _write_run(tmp_path / "v.csv", 43, payload=1.2, payload_com=com)
+    runs = [("u.csv", 0.0), ("l.csv", 1.2)]
+    base = "[friction]\nn_harmonics = 2\nridge = 1e-8\nstick_velocity = 0.0\n"
+    known = fit_robot(load_robot_spec(_spec(tmp_path, runs, extra=base)))
+    ident = fit_robot(load_robot_spec(_spec(tmp_path, runs, extra=base + '[fit]\npayload = "identify"')))
+    mc = ident.fits["linear"].payload_moment(1.2)
+    assert mc is not None
+    # the arm is planar about y: the first moment along y is not seen; the payload's own
+    # inertia about the flange (1.2 kg x |c|^2 = 0.02 kg m^2) is not modelled and biases the rest
+    np.testing.assert_allclose(mc[[0, 2]], [1.2 * com[0], 1.2 * com[2]], rtol=0.25)
+    ek = known.predict(known.read_log(tmp_path / "v.csv", payload_mass=1.2)).figures()
+    ei = ident.predict(ident.read_log(tmp_path / "v.csv", payload_mass=1.2)).figures()
+    assert max(ei["linear"]["rel_err_percent"]) < 0.5 * max(ek["linear"]["rel_err_percent"])
+    p = tmp_path / "m.json"
+    ident.save(p)
+    back = load_robot_model(p)
+    assert back.fits["fsnn"].payload_masses == (1.2,)
