@@ -125,6 +125,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "edge-slope=S, edge-fraction=X, stick-band=V, odd, independent, bias (keep the bias neuron), "
         "grid=K; least squares becomes a QP (CasADi qpOASES), the delta rule is projected",
     )
+    p.add_argument("--period-fraction", type=finite_float, default=None, metavar="X",
+                   help="share of the base period the domain spans, in (0, 1] (default 0.9; at 0.5 the "
+                   "first harmonic is monotone over the domain)")
     p.add_argument("--smoothness", type=finite_float, default=0.0, metavar="A",
                    help="curvature penalty A n mean((W^2 f'')^2) on the friction curve (least squares; "
                    "default 0): an alternative to cutting harmonics")
@@ -195,6 +198,7 @@ def _human(ident, selected=None, validation=None, *, out: str) -> str:  # noqa: 
         lines.append(f"  linear term {name}: {coef:.6g} {show_unit(un['linear_coefficients'].get(name, ''))}")
     hdr = (f"  {'part':<11}{'n':>8}{'RMSE [' + tu + ']':>16}{'FIT %':>9}{'R2':>9}{'rel.err %':>11}"
            f"{'max|err| [' + tu + ']':>18}")
+    lines.append("  one step, all samples of each part:")
     lines.append(hdr)
     for part in ("estimation", "validation"):
         m = d["metrics"][part]
@@ -246,6 +250,9 @@ def _human(ident, selected=None, validation=None, *, out: str) -> str:  # noqa: 
             lines.append("  " + info.summary()
                          + (" (least-squares fit, before the simulation refinement)"
                             if ident.criterion == "simulation" else ""))
+    od = _outside(res)
+    lines.append(f"  outside the fitted domain (edge value held): estimation {100 * od['estimation']:.3g} %, "
+                 f"validation {100 * od['validation']:.3g} % of samples")
     if selected is not None:
         lines.append("  " + selected.summary())
     for row in validation or []:
@@ -261,6 +268,16 @@ def _human(ident, selected=None, validation=None, *, out: str) -> str:  # noqa: 
         lines.append(f"  solved by {d['lstsq']['solver']}: minimum-norm weights in the "
                      f"{d['lstsq']['rank']} determined directions")
     return "\n".join(lines)
+
+
+def _outside(fit) -> dict:  # noqa: ANN001
+    """Share of the estimation and validation samples outside the basis domain."""
+    from ..ident.compare import outside_share
+
+    X = fit.dataset.matrix(fit.columns)
+    n = fit.n_estimation
+    b = fit.model.basis_
+    return {"estimation": outside_share(b, X[:n]), "validation": outside_share(b, X[n:])}
 
 
 def _select(args: argparse.Namespace, shape_kw: dict):  # noqa: ANN202
@@ -287,6 +304,10 @@ def _shape_kwargs(args: argparse.Namespace) -> dict:
     from ..model.shape import ShapeSpec
 
     out: dict = {}
+    if args.period_fraction is not None:
+        if not 0 < args.period_fraction <= 1:
+            raise ParameterError(f"--period-fraction must be in (0, 1], got {args.period_fraction}")
+        out["period_fraction"] = float(args.period_fraction)
     if args.shape is not None:
         if len(args.inputs) != 1:
             raise ParameterError(f"--shape needs one --input (the velocity), got {len(args.inputs)}")
@@ -399,6 +420,7 @@ def run(args: argparse.Namespace) -> int:
                         "solve": info.to_dict() if info is not None else None}
     payload["selection"] = selected.to_dict() if selected is not None else None
     payload["validation_logs"] = validation
+    payload["outside_domain_fraction"] = _outside(res.fit)
     ident_info = (res, selected, validation)
     emit(args, payload, lambda: _human(*ident_info, out=args.output))
     return 0

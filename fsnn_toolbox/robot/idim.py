@@ -15,6 +15,10 @@ standard deviation of each joint, the rows of joint ``j`` are divided by it, and
 are scaled to unit norm; ``ridge`` is added to that scaled Gram matrix.  Standard deviations of
 the parameters are ``sqrt(diag(s^2 (X^T X + ridge)^-1))`` of the weighted problem.
 
+With a friction shape (``[friction] shape``, :mod:`fsnn_toolbox.model.shape`) every solve
+(the folds' and the final one) is the QP under every joint's shape constraints on its whole
+velocity curve (FSNN neurons and the viscous term); the weighting pass stays unconstrained.
+
 Harmonics and ridge are chosen by blocked cross-validation **on the fit runs only**: each run
 is cut into ``folds`` contiguous blocks, fold ``i`` holds out the ``i``-th block of every run,
 and the score is the six-joint mean of ``100 ||tau_hat - tau|| / ||tau||`` on the held-out
@@ -176,6 +180,9 @@ class FrictionFit:
         Candidate, fold scores and mean score of the cross-validation.
     joint_sigma : ndarray
         Residual standard deviation per joint of the first pass (N m), the WLS weights.
+    standard : ndarray or None
+        With the physically consistent variant: the standard parameters of every link then
+        the rotor inertias (``beta`` is their grouping); None otherwise.
     """
 
     kind: str
@@ -186,6 +193,7 @@ class FrictionFit:
     ridge: float
     cv: list[dict[str, Any]] = field(default_factory=list)
     joint_sigma: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    standard: NDArray[np.float64] | None = None
 
     def split(self, n_base: int) -> tuple[NDArray[np.float64], list[NDArray[np.float64]]]:
         """``(beta, [w_j])``."""
@@ -215,11 +223,13 @@ class _Grams:
         return _Grams(self.G - o.G, self.b - o.b, self.yy - o.yy, self.n - o.n)
 
 
-def _solve_grams(g: _Grams, ridge: float, w: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _solve_grams(g: _Grams, ridge: float, w: NDArray[np.float64], constraints: Any = None
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Ridge LS with joint weights ``w`` on unit-norm columns: ``theta`` and the covariance factor.
 
-    The one place a constrained solver plugs in (the shape-constrained QP, ``G w >= h`` on a
-    velocity grid, when the friction-shape module lands)."""
+    With ``constraints`` (a :class:`~fsnn_toolbox.model.shape.ShapeConstraints` on ``theta``)
+    the same problem is the QP of :func:`~fsnn_toolbox.model.shape.solve_shaped_normal`; the
+    covariance factor is then the unconstrained one (a local figure where no row is active)."""
     import scipy.linalg as sl
 
     G = np.einsum("j,jpq->pq", w, g.G)
@@ -227,6 +237,19 @@ def _solve_grams(g: _Grams, ridge: float, w: NDArray[np.float64]) -> tuple[NDArr
     sc = np.sqrt(np.clip(np.diag(G), 0, None))
     sc[sc == 0] = 1.0
     A = G / sc[:, None] / sc[None, :]
+    if constraints is not None:
+        from ..model.shape import ShapeConstraints, solve_shaped_normal
+
+        cs = ShapeConstraints.from_arrays(constraints.G / sc[None, :], constraints.h,
+                                          constraints.E / sc[None, :], constraints.e)
+        ths, info = solve_shaped_normal(A, b / sc, cs, ridge=ridge)
+        if not info.success:
+            from ..errors import SimulationError
+
+            raise SimulationError(f"the shape-constrained least squares did not solve ({info.status})")
+        A2 = A.copy()
+        A2[np.diag_indices_from(A2)] += ridge
+        return ths / sc, np.linalg.pinv(A2) / sc[:, None] / sc[None, :]
     A[np.diag_indices_from(A)] += ridge
     try:
         c = sl.cho_factor(A)
@@ -243,14 +266,16 @@ def _residual_ss(g: _Grams, th: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(g.yy - 2.0 * g.b @ th + np.einsum("p,jpq,q->j", th, g.G, th))
 
 
-def _wls(g: _Grams, ridge: float) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """Two-pass weighted LS (Gautier): theta, its standard deviations, sigma_j (N m)."""
+def _wls(g: _Grams, ridge: float, constraints: Any = None
+         ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Two-pass weighted LS (Gautier): theta, its standard deviations, sigma_j (N m); the
+    first (weighting) pass is unconstrained, the second honours ``constraints``."""
     nj = g.b.shape[0]
     th0, _ = _solve_grams(g, ridge, np.ones(nj))
     sig = np.sqrt(np.clip(_residual_ss(g, th0), 0, None) / max(g.n, 1))
     sig = np.where(sig > 0, sig, 1.0)
     w = 1.0 / sig ** 2
-    th, inv = _solve_grams(g, ridge, w)
+    th, inv = _solve_grams(g, ridge, w, constraints)
     s2 = float(np.sum(w * _residual_ss(g, th))) / max(g.n * nj - th.size, 1)
     return th, np.sqrt(np.clip(np.diag(inv), 0, None) * s2), sig
 
@@ -278,6 +303,29 @@ def _make_friction(kind: str, runs: Sequence[RunRegressors], spec: FrictionSpec,
                                        position_harmonics=spec.position_harmonics if kind == "fsnn" else 0,
                                        name=f"{joint_names[j]}.v"))
     return out
+
+
+def friction_constraints(friction: Sequence[JointFriction], n_base: int, shape: str) -> Any:
+    """The shape constraints of every joint's FSNN friction on the whole ``theta``.
+
+    Each joint's velocity curve (FSNN neurons and the viscous column,
+    :meth:`JointFriction.curve_basis`) gets :func:`~fsnn_toolbox.model.shape.shape_constraints`
+    of ``shape`` on the basis domain; position terms stay free.
+    """
+    from ..model.shape import ShapeConstraints, shape_constraints
+
+    n = n_base + sum(fr.n_features for fr in friction)
+    Gs, hs, Es, es = [], [], [], []
+    k = n_base
+    for fr in friction:
+        cb = fr.curve_basis()
+        c = shape_constraints(cb, shape, n_linear=fr.n_features - cb.n_neurons).embed(n, k)
+        Gs.append(c.G)
+        hs.append(c.h)
+        Es.append(c.E)
+        es.append(c.e)
+        k += fr.n_features
+    return ShapeConstraints.from_arrays(np.vstack(Gs), np.concatenate(hs), np.vstack(Es), np.concatenate(es))
 
 
 def _folds(runs: Sequence[RunRegressors], k: int) -> list[NDArray[np.bool_]]:
@@ -321,25 +369,26 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
     many = len(spec.ridge) * len(harmonics) > 1
     table: list[dict[str, Any]] = []
     best: tuple[float, int, float] | None = None
-    chosen: tuple[int | None, float, list[JointFriction], _Grams] | None = None
+    chosen: tuple[int | None, float, list[JointFriction], _Grams, Any] | None = None
     for nh in harmonics:
         fr = _make_friction(kind, runs, spec, nh, joint_names)
         X, y, y_raw = _stack(runs, base, fr, filtered)
+        cons = friction_constraints(fr, len(base.index), spec.shape) if kind == "fsnn" and spec.shape else None
         g_all = _Grams.of(X, y)
         holds = [_Grams.of(X[m], y[m]) for m in folds] if many else []
         for rg in spec.ridge:
             scores = []
             for m, gh in zip(folds, holds):
-                th, _, _ = _wls(g_all - gh, rg)
+                th, _, _ = _wls(g_all - gh, rg, cons)
                 scores.append(float(np.nanmean(relative_error(X[m] @ th, y_raw[m]))))
             score = float(np.mean(scores)) if scores else math.nan
             table.append({"n_harmonics": nh, "ridge": rg, "folds": scores, "score": score if scores else None})
             key = (score if scores else 0.0, nh or 0, -rg)
             if best is None or key < best:
-                best, chosen = key, (nh, rg, fr, g_all)
+                best, chosen = key, (nh, rg, fr, g_all, cons)
     assert chosen is not None
-    nh_b, rg_b, fr_b, g_b = chosen
-    th, std, sig = _wls(g_b, rg_b)
+    nh_b, rg_b, fr_b, g_b, cons_b = chosen
+    th, std, sig = _wls(g_b, rg_b, cons_b)
     return FrictionFit(kind, fr_b, th, std, nh_b, rg_b, table, sig)
 
 
@@ -354,3 +403,29 @@ def data_hash(logs: Sequence[RobotLog]) -> str:
 
 def _finite(x: float) -> float | None:
     return float(x) if math.isfinite(x) else None
+
+
+def make_physical(fit: FrictionFit, runs: Sequence[RunRegressors], base: BaseParameters, pi_nominal: NDArray[np.float64],
+                  *, filtered: bool = True) -> FrictionFit:
+    """The physically consistent variant of a solved fit (same friction features, same joint
+    weights): full standard parameters by :func:`fsnn_toolbox.robot.physical.fit_physical`,
+    then ``beta`` as their grouping, so prediction is unchanged in form.
+
+    The standard deviations stay those of the unconstrained base-parameter fit.
+    """
+    from .physical import fit_physical
+
+    p_full = runs[0].W.shape[2]
+    ident = BaseParameters(tuple(range(p_full)), tuple(f"c{i}" for i in range(p_full)), np.zeros((p_full, 0)), ())
+    X, y, _ = _stack(runs, ident, fit.friction, filtered)
+    g = _Grams.of(X, y)
+    w = 1.0 / fit.joint_sigma ** 2
+    G = np.einsum("j,jpq->pq", w, g.G)
+    b = np.einsum("j,jp->p", w, g.b)
+    nj = runs[0].log.q.shape[1]
+    th = fit_physical(G, b, pi_nominal, nj)
+    std_part = th[:p_full]
+    beta = std_part[list(base.index)] + base.grouping @ std_part[list(base.dependent)]
+    theta = np.concatenate([beta, th[p_full:]])
+    return FrictionFit(fit.kind, fit.friction, theta, fit.std, fit.n_harmonics, fit.ridge, fit.cv, fit.joint_sigma,
+                       std_part)
