@@ -279,6 +279,11 @@ def new_surface_files(d: Path) -> None:
     shutil.copy(UR / "ur10e.urdf", d / "ur10e.urdf")
     (d / "bad.urdf").write_text("<robot name='x'><link name='a'/></robot>")
     (d / "garbage.urdf").write_text("not xml at all <<<")
+    # a robot model to compare with (fitted once on the short runs)
+    from fsnn_toolbox.cli import main as _main
+
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        _main(["robot", "fit", _robot_spec(d, "rb_fit_once"), "-o", str(d / "rm.json"), "--quiet"])
 
 
 def _robot_spec(d: Path, name: str, robot: str = "", log: str = "", friction: str = "", runs: str = "") -> str:
@@ -343,6 +348,22 @@ def new_surface_cases(d: Path) -> list[tuple[str, list[str]]]:
     good = str(d / "rb_good.toml")
     for bad_o in (good, str(d / "ur10e.urdf"), str(d / "ur_a.csv"), "", str(d / "sub"), "/dev/full"):
         out.append(("robot", ["robot", "fit", good, "-o", bad_o]))
+    for extra in ("physical = true", "physical = 1", "physical = true\nridge = [1e-300]"):
+        p = d / f"rb_phys_{abs(hash(extra))}.toml"
+        p.write_text(base.replace("[friction]\n", f"[friction]\n{extra}\n", 1))
+        out.append(("robot", ["robot", "fit", str(p), "-o", o]))
+    # robot compare on a fitted robot model: payloads, windows, outputs
+    rm = str(d / "rm.json")
+    ua = str(d / "ur_a.csv")
+    for extra in (["--simulate", "0"], ["--simulate", "-1"], ["--simulate", "x"], ["--simulate", "1000000000"],
+                  ["--simulate", "2", "--window", "0"], ["--simulate", "2", "--window", "nan"],
+                  ["--simulate", "2", "--window", "1e308"], ["--window", "0.2"], ["--payload", "-1"],
+                  ["--payload", "nan"], ["--payload", "1e308"], ["-o", ""], ["-o", ua], ["-o", rm],
+                  ["-o", f"{d}/o.csv", "--plot", f"{d}/o.csv"], ["--plot", f"{d}/o.txt"]):
+        out.append(("robot", ["robot", "compare", rm, ua, *extra]))
+    for log in (str(d / "ur_gap.csv"), str(d / "ur_cut.csv"), str(d / "ur_cutmid.csv"), str(d / "empty.csv"),
+                str(d / "fifo"), str(d / "log.csv")):
+        out.append(("robot", ["robot", "compare", rm, log]))
     out += [("robot", ["robot", "compare", str(d / "m.json"), str(d / "ur_a.csv")]),
             ("robot", ["robot", "compare", str(d / "missing.json"), str(d / "ur_a.csv")]),
             ("robot", ["robot", "export", str(d / "m.json"), "--out", f"{d}/o"])]
@@ -416,6 +437,8 @@ def main() -> None:
         protect["ur_a"] = str(d / "ur_a.csv")
         protect["rb_good"] = str(d / "rb_good.toml")
         protect["urdf"] = str(d / "ur10e.urdf")
+        if (d / "rm.json").exists():
+            protect["rm"] = str(d / "rm.json")
         tried: Counter[str] = Counter()
         held: Counter[str] = Counter()
         only = {a for a in sys.argv[1:] if a in ("--round3", "--new")}

@@ -76,3 +76,16 @@ def test_fit_validate_on_a_bad_log_writes_no_model(tmp_path):
               str(tmp_path / "m.json"), "--validate", str(tmp_path / "empty.csv"))
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "m.json").exists()
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (["--simulate", "1000000000"], "more than the"),
+    (["--simulate", "2", "--window", "1e308"], "is longer than"),
+])
+def test_robot_compare_windows_are_bounded_by_the_log(tmp_path, extra, needle):
+    require_module("pinocchio", "robot")
+    spec = _spec(tmp_path)
+    r = _fsnn("robot", "fit", str(spec), "-o", str(tmp_path / "m.json"), "--quiet")
+    assert r.returncode == 0, r.stderr
+    r = _fsnn("robot", "compare", str(tmp_path / "m.json"), str(tmp_path / "a.csv"), *extra)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr

@@ -113,6 +113,14 @@ def _compare(args: argparse.Namespace) -> int:
 
         if args.simulate < 0 or not args.window > 0:
             raise ParameterError("--simulate must be >= 0 windows and --window > 0 s")
+        for p in preds:
+            # windows that fit in the log: a bound before anything is allocated
+            span = float(p.log.t[-1] - p.log.t[0])
+            if args.window > span:
+                raise ParameterError(f"--window {args.window:g} s is longer than {p.log.label} ({span:g} s)")
+            if args.simulate > p.log.t.size:
+                raise ParameterError(f"--simulate {args.simulate} windows: more than the {p.log.t.size} samples "
+                                     f"of {p.log.label}")
         for r, p in zip(runs, preds):
             r["simulation"] = simulate_windows(model, p.log, args.simulate, args.window)
     if args.output:
