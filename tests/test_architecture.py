@@ -154,6 +154,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return out
 
 
+@pytest.mark.slow
 def test_the_toolbox_keeps_the_stage_order():
     found = violations(ROOT)
     assert found - KNOWN == set(), sorted(found - KNOWN)

@@ -54,6 +54,7 @@ def run(argv, capsys):
     return code, out.out, out.err
 
 
+@pytest.mark.slow
 def test_fit_predict_round_trip(log, tmp_path, capsys):
     model = tmp_path / "m.json"
     code, out, err = run(

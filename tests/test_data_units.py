@@ -137,6 +137,7 @@ def test_old_model_file_without_axis_is_inferred(tmp_path):
         load_model(tmp_path / "bad.json")
 
 
+@pytest.mark.slow
 def test_check_gains_units_follow_the_axis(tmp_path):
     base = ["check-gains", "--inertia", "95", "--kv", "2000", "--lambda", "50", "--eps-bound", "5",
             "--no-certificate"]
@@ -152,6 +153,7 @@ def test_check_gains_units_follow_the_axis(tmp_path):
     assert d["axis"] == "translational" and d["units"]["damping"] == "N s/m"
 
 
+@pytest.mark.slow
 def test_check_gains_reads_the_axis_from_the_model_file(tmp_path):
     out = tmp_path / "m.json"
     assert _fsnn("fit", str(DATASETS / "DATA_EMPS.csv"), "--target", "force_N", "--input", "velocity",
@@ -173,6 +175,7 @@ def test_translate_units_unknown_axis_never_guesses():
     assert t == "J = 2 unknown unit, |e| <= 0.1 unknown unit, lambda = 3 1/s"
 
 
+@pytest.mark.slow
 def test_simulate_json_carries_units():
     d = json.loads(_fsnn("simulate", "paper_pd", "--json").stdout)
     assert d["axis"] == "rotational" and d["units"]["position"] == "rad" and d["units"]["force"] == "N m"

@@ -71,6 +71,7 @@ def test_sampled_and_torque_checks(capsys):
     ("projection", ["--w-max", "10"]),
     ("deadzone", []),
 ])
+@pytest.mark.slow
 def test_every_law_certifies(capsys, law, extra):
     code, out, _ = run(capsys, "check-gains", *PAPER, "--eps-bound", "1", "--law", law,
                        *extra, "--json")

@@ -58,6 +58,7 @@ def test_sup_continuous_basis_hits_the_gibbs_floor():
     assert e.w_bound == pytest.approx(weight_bound(m.weights_))
 
 
+@pytest.mark.slow
 def test_sup_with_jump_neuron_is_smooth_sup_found_by_ipopt():
     m, F = _fit(jump=(0,))
     e = eps_sup(F, m.basis_, m.weights_, domain=(-2.0, 2.0))
@@ -107,6 +108,7 @@ def test_from_model_file(tmp_path):
         eps_from_model(tmp_path / "m.json", bad)
 
 
+@pytest.mark.slow
 def test_sup_takes_a_sim_friction_model():
     from fsnn_toolbox.model import FSNNRegressor
     from fsnn_toolbox.sim import Stribeck

@@ -198,6 +198,7 @@ def test_one_default_learning_rate_fraction():
 
 
 # --------------------------------------------------------------------- realised eps
+@pytest.mark.slow
 def test_the_sweep_and_crosscheck_share_the_realised_torque_error():
     """Bit for bit: the sweep's eps_realised is max |torque_error| of the same run's log over
     the same window, with a J_hat != J mismatch (plant inertia drawn, J_hat fixed)."""

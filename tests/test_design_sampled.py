@@ -85,6 +85,7 @@ def _run(fraction: float, sb, ctrl):
 
 
 @pytest.mark.parametrize("fraction,diverges", [(0.97, False), (1.03, True)])
+@pytest.mark.slow
 def test_simulation_diverges_just_above_and_not_just_below(fraction, diverges):
     """The simulator's sampled PD + FSNN loop at T = 1 ms, with the network's input held
     (q_d' = 0, so phi is constant and the linearisation is exact up to the plant)."""

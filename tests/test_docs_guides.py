@@ -16,6 +16,7 @@ def code_blocks(path: Path) -> list[str]:
 
 
 @pytest.mark.parametrize("page", PAGES)
+@pytest.mark.slow
 def test_guide_code_runs(page, monkeypatch, tmp_path, capsys):
     import matplotlib
 

@@ -108,6 +108,7 @@ def test_paper_n2_continuous_closed_loop_matches_the_simulator(tmp_path, cc):
     assert np.any(rows[:, 2] == 0.0) or np.any(np.diff(np.sign(rows[:, 2])) != 0)
 
 
+@pytest.mark.slow
 def test_sampled_law_with_every_modification_matches_the_simulator(tmp_path, cc):
     sc = load_scenario("paper_n2").with_overrides({
         "time.duration": 3.0, "time.mode": "sampled", "time.sample_period": 1e-3,

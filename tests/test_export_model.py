@@ -155,6 +155,7 @@ def test_inputs_outside_the_domain_are_clipped(fitted, tmp_path, cc):
                 assert np.array_equal(phi_e, phi_f)
 
 
+@pytest.mark.slow
 def test_online_law_mirrors_the_simulators_adapt(tmp_path, cc):
     from fsnn_toolbox.sim import _kernels as K
 

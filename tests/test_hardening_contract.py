@@ -303,6 +303,7 @@ def test_endless_device_input_is_refused_at_once(d, capsys, monkeypatch, source,
     assert_bad(code, err, fragment)
 
 
+@pytest.mark.slow
 def test_dev_stdin_and_process_substitution_are_read_as_streams(d):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "fsnn_toolbox.cli", "fit", "/dev/stdin", *FIT, "-o", str(d / "a.json")]
@@ -386,6 +387,7 @@ CSV_CASES = [
 
 
 @pytest.mark.parametrize("text,fragment", [c[1:] for c in CSV_CASES], ids=[c[0] for c in CSV_CASES])
+@pytest.mark.slow
 def test_long_lines_and_carriage_returns(d, capsys, text, fragment):
     p = d / "x.csv"
     p.write_bytes(text.encode())
@@ -534,6 +536,7 @@ def test_the_schema_accepts_every_file_the_toolbox_writes(tmp_path):
 
 # ---------------------------------------------------------------- 5. size limits
 
+@pytest.mark.slow
 def test_memory_guard_estimate_is_within_1_5x_of_the_measured_peak():
     import tracemalloc
     import warnings
@@ -564,6 +567,7 @@ def test_fit_past_the_memory_limit_is_refused_before_allocating(d, capsys, monke
     assert not (d / "m.json").exists()
 
 
+@pytest.mark.slow
 def test_closed_loop_basis_too_large_for_the_run_is_refused(d, capsys, monkeypatch):
     fsnn = SCENARIO.replace('kind = "pd"', 'kind = "pd_fsnn"\ninputs = ["q_d", "q_d_dot"]\nn_harmonics = 20')
     (d / "f.toml").write_text(fsnn)
@@ -634,6 +638,7 @@ def test_every_shipped_file_still_loads():
     assert (DATASETS / "brake_wheel.csv").exists()
 
 
+@pytest.mark.slow
 def test_output_to_a_closed_pipe_stops_quietly(d):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     shell = (f"{sys.executable} -m fsnn_toolbox.cli fit {d / 'log.csv'} {' '.join(FIT)} -o /dev/stdout --json "

@@ -44,6 +44,7 @@ csv_text = st.builds(
 
 @FUZZ
 @given(text=csv_text)
+@pytest.mark.slow
 def test_fuzz_csv_loader(tmp_path_factory, text):
     p = tmp_path_factory.mktemp("csv") / "log.csv"
     p.write_text(text)
@@ -59,6 +60,7 @@ def test_fuzz_csv_loader(tmp_path_factory, text):
 
 @FUZZ
 @given(data=st.binary(max_size=400))
+@pytest.mark.slow
 def test_fuzz_csv_bytes_through_cli(tmp_path_factory, capsys, data):
     d = tmp_path_factory.mktemp("bin")
     p = d / "log.csv"
@@ -118,6 +120,7 @@ json_value = st.recursive(
     value=json_value,
     rehash=st.booleans(),
 )
+@pytest.mark.slow
 def test_fuzz_model_file(tmp_path_factory, model_doc, key, value, rehash):
     from fsnn_toolbox.model.modelfile import _digest
 
@@ -188,6 +191,7 @@ def test_fuzz_scenario_toml(section, key, value):
 @FUZZ
 @given(depth=st.integers(1, 5000), kind=st.sampled_from(["list", "dict"]), where=st.sampled_from(
     ["json", "scenario", "sweep", "recipe"]))
+@pytest.mark.slow
 def test_fuzz_nesting_depth(tmp_path_factory, capsys, depth, kind, where):
     d = tmp_path_factory.mktemp("deep")
     if where == "json":

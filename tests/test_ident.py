@@ -40,6 +40,7 @@ def _fsnn(*args):
 
 
 # ----------------------------------------------------------------------- baselines (part 5)
+@pytest.mark.slow
 def test_baselines_recover_a_known_direction_dependent_axis(synth):
     ls = identify_log(synth, n_harmonics=3, **FIT)
     assert [m.name for m in ls.models] == ["FSNN", "Coulomb+viscous+offset", "direction-dependent"]
@@ -81,6 +82,7 @@ def synth_model(synth, tmp_path_factory):
     return out
 
 
+@pytest.mark.slow
 def test_compare_simulation_json_and_csv(synth, synth_model, tmp_path):
     out = tmp_path / "sim.csv"
     fig = tmp_path / "cmp.svg"
@@ -130,6 +132,7 @@ def _one_bad(p, *words):
         assert w in p.stderr
 
 
+@pytest.mark.slow
 def test_compare_bad_inputs(synth, synth_model, tmp_path):
     # a log without the drive column
     no_drive = tmp_path / "nodrive.csv"
@@ -222,6 +225,7 @@ def test_simulation_criterion_needs_a_plant(tmp_path):
     assert not (tmp_path / "m.json").exists()
 
 
+@pytest.mark.slow
 def test_many_harmonics_do_not_blow_up(tmp_path):
     """10 harmonics on a short log: the regularised refinement stays near the least-squares
     weights (no blow-up) and still improves the held-back simulation."""

@@ -62,6 +62,7 @@ def _edit_dep(root: Path, name: str) -> None:
 
 
 @pytest.mark.parametrize("guard", [False, True])
+@pytest.mark.slow
 def test_a_changed_dependency_is_not_loaded_stale(tmp_path: Path, guard: bool) -> None:
     name = f"jitpkg_{'guarded' if guard else 'plain'}"
     _package(tmp_path, name, guard)

@@ -232,6 +232,7 @@ def test_get_feature_names_out_names_every_weight():
     assert "cos(1w*p)*cos(1w*s)" in m2.get_feature_names_out(["p", "s"]).tolist()
 
 
+@pytest.mark.slow
 def test_auto_harmonics_keep_two_for_few_inputs_and_drop_to_one_for_many():
     rng = np.random.default_rng(1)
     X = rng.uniform(-1, 1, size=(300, 7))

@@ -30,6 +30,7 @@ def _circle_log(folder: Path) -> Path:
     return p
 
 
+@pytest.mark.slow
 def test_product_basis_on_the_reference_circle() -> None:
     X, y = _circle()
     with warnings.catch_warnings():

@@ -90,6 +90,7 @@ def _stderr_lines(proc):
     return [ln for ln in proc.stderr.splitlines() if ln.strip()]
 
 
+@pytest.mark.slow
 def test_sweep_progress_lines_with_stderr_redirected(tmp_path):
     env = dict(os.environ, FSNN_PROGRESS_AFTER="0", FSNN_PROGRESS_INTERVAL="0")
     env.pop("FSNN_PROGRESS", None)

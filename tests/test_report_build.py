@@ -131,6 +131,7 @@ def html(quick) -> str:  # noqa: ANN001
 
 
 # ------------------------------------------------------------------------ contents
+@pytest.mark.slow
 def test_files_written_atomically(quick) -> None:  # noqa: ANN001
     assert quick.html.name == "quick.html" and quick.pdf.name == "quick.pdf"
     files = sorted(p.name for p in quick.html.parent.iterdir())
@@ -363,6 +364,7 @@ def test_chromium_renders_every_figure(quick, tmp_path: Path) -> None:  # noqa: 
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_chromium_screenshot_not_blank(quick, tmp_path: Path) -> None:  # noqa: ANN001
     shot = tmp_path / "shot.png"
     proc = _chromium(quick.html, tmp_path, f"--screenshot={shot}", "--window-size=1280,2200",

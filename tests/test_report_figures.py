@@ -52,6 +52,7 @@ def _overlaps(a, b) -> bool:
     return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
 
 
+@pytest.mark.slow
 def test_no_legend_covers_any_axes(built):
     _, kept = built
     n_legends = 0

@@ -38,6 +38,7 @@ def test_recipe_hunting_key_is_checked(tmp_path: Path):
         load_recipe(p)
 
 
+@pytest.mark.slow
 def test_report_with_a_hunting_section(tmp_path: Path):
     text = QUICK.split("[[closed_loop.run]]")[0] + '[[closed_loop.run]]\nscenario = "paper_pd"\n'
     p = tmp_path / "r.toml"

@@ -53,6 +53,7 @@ def test_bad_machine_table_is_a_clear_error(tmp_path, machine, needle):
     assert needle in str(ei.value)
 
 
+@pytest.mark.slow
 def test_emps_report_replays_the_fit_better_than_the_idim_model(tmp_path):
     from fsnn_toolbox.cli import main
 

@@ -149,6 +149,7 @@ def unknown(tmp_path_factory: pytest.TempPathFactory):  # noqa: ANN201
     return _build(UNKNOWN, tmp_path_factory.mktemp("unknown"))
 
 
+@pytest.mark.slow
 def test_emps_report_is_translational(emps) -> None:  # noqa: ANN001
     assert emps.study.fit.axis == "translational"
     html = emps.html.read_text(encoding="utf-8")
@@ -167,6 +168,7 @@ def test_emps_report_is_translational(emps) -> None:  # noqa: ANN001
         assert not any(u in row.unit for u in ROTATIONAL), row
 
 
+@pytest.mark.slow
 def test_brake_wheel_report_is_rotational(brake) -> None:  # noqa: ANN001
     assert brake.study.fit.axis == "rotational"
     html = brake.html.read_text(encoding="utf-8")

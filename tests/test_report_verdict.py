@@ -106,6 +106,7 @@ def _brake_recipe(folder: Path, *, poor: bool, closed_loop: bool = False) -> Pat
     return p
 
 
+@pytest.mark.slow
 def test_poor_fit_of_the_brake_wheel_fails_with_exit_3(tmp_path: Path,
                                                        capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "o"
@@ -123,6 +124,7 @@ def test_poor_fit_of_the_brake_wheel_fails_with_exit_3(tmp_path: Path,
     assert good["inertia"].passed and good["inertia"].value < 2.0
 
 
+@pytest.mark.slow
 def test_brake_wheel_report_lists_the_five_check_kinds(tmp_path: Path) -> None:
     st = run_study(load_recipe(_brake_recipe(tmp_path, poor=False, closed_loop=True)))
     names = [r.name for r in st.verdict_rows]
@@ -135,6 +137,7 @@ def test_brake_wheel_report_lists_the_five_check_kinds(tmp_path: Path) -> None:
     assert st.passed == all(r.passed for r in st.verdict_rows)
 
 
+@pytest.mark.slow
 def test_report_states_the_identifiable_dimension(tmp_path: Path) -> None:
     recipe = tmp_path / "circle.toml"
     recipe.write_text("""

@@ -87,6 +87,7 @@ CASES = [
 
 
 @pytest.mark.parametrize(("name", "over"), CASES)
+@pytest.mark.slow
 def test_accumulators_are_the_log_figures_bit_for_bit(name: str, over: dict) -> None:
     try:
         sc = _short(name, **over)

@@ -50,6 +50,7 @@ def _short(sc, duration=1.5, step=None):
 
 
 @pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+@pytest.mark.slow
 def test_shipped_family_bit_identical(path):
     sc = load_scenario(path)
     if sc.plant.model is not None:

@@ -82,6 +82,7 @@ def _cli_simulate(tmp_path: Path, text: str) -> pd.DataFrame:
     return pd.read_csv(tmp_path / "out" / "comp.csv")
 
 
+@pytest.mark.slow
 def test_sampled_compensator_in_a_user_loop_equals_fsnn_simulate(tmp_path):
     text = SCENARIO.format(friction="coulomb", friction_extra="", law_extra="", duration=0.5,
                            mode="sampled", time_extra="sample_period = 1e-4")
@@ -108,6 +109,7 @@ def test_sampled_compensator_in_a_user_loop_equals_fsnn_simulate(tmp_path):
     assert np.max(np.abs(resp2.outputs[1] - cli["tau_fsnn"].to_numpy())) > 1e-3
 
 
+@pytest.mark.slow
 def test_continuous_compensator_with_the_error_inputs_matches_fsnn_simulate(tmp_path):
     text = SCENARIO.format(friction="tanh", friction_extra="vt = 0.1", law_extra="sigma = 0.05",
                            duration=3.0, mode="rk4", time_extra="")

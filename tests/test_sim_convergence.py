@@ -179,6 +179,7 @@ def test_cli_simulate_json_carries_the_verdict(capsys):
     assert "learning-rate mapping: F = eta / T_learn" in out and "weights: not converged" in out
 
 
+@pytest.mark.slow
 def test_the_brake_wheel_loop_converges_by_the_criterion_and_a_short_run_says_no():
     """The shipped brake-wheel scenario (stick-slip, multisine of common period 62.83 s): the
     regressor's weights move within each period but repeat; settled from about 2 periods,

@@ -131,6 +131,7 @@ def test_roles():
                                                "omega_rad_s": "velocity", "q_rad": "position"}
 
 
+@pytest.mark.slow
 def test_compiled_kernel_equals_the_plain_python_code():
     """The oracle: the same source run with numba disabled (every inner function in Python)."""
     import json

@@ -52,6 +52,7 @@ def _radau_reference(T: float = 150.0) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return tu, np.interp(tu, sol.t, sol.y[0]), np.interp(tu, sol.t, sol.y[1])
 
 
+@pytest.mark.slow
 def test_reference_case_hunts_as_an_independent_radau_solution_says():
     t, q, v = _radau_reference()
     indep = characterise_hunting(t, q, v)
@@ -88,6 +89,7 @@ def test_integrator_is_logged_and_integrates_e():
     assert res["tau_pd"] == pytest.approx(3 * res["e"] + 6 * res["e_dot"] + 4 * res["integral"], abs=1e-9)
 
 
+@pytest.mark.slow
 def test_pid_and_pi_cascade_are_bit_identical_to_the_python_twin():
     base = load_scenario(REF).with_overrides({"time.duration": 0.3})
     cases = [base,
@@ -136,6 +138,7 @@ def test_step_reference():
     assert sc.reference.bounds()[0] == (0.5, 2.5)
 
 
+@pytest.mark.slow
 def test_switch_model_is_exact_for_coulomb_plus_static_friction():
     from fsnn_toolbox.design.hunting import friction_levels, switch_model_cycle
 
@@ -252,6 +255,7 @@ def test_pid_not_accepted_by_rk4_or_nlsys():
         controller_nlsys(sc)
 
 
+@pytest.mark.slow
 def test_cli_hunting_from_a_fitted_model_predicts_hunting_and_its_absence(tmp_path, capsys):
     from fsnn_toolbox.cli import main
     from fsnn_toolbox.design.hunting import switch_model_cycle
@@ -324,6 +328,7 @@ def test_sweep_hunting_figures_match_the_simulation_run_by_run():
     assert rows["slip_interval_last"].iloc[1] == pytest.approx(12.15, rel=0.01)
 
 
+@pytest.mark.slow
 def test_pid_kernel_in_plain_python_is_bit_identical(tmp_path):
     """With NUMBA_DISABLE_JIT=1 the integrator, the PID law and the LuGre step all run as
     plain Python: the compiled kernel gives the same bits."""

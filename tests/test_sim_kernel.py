@@ -43,6 +43,7 @@ def _fsnn(friction, mode="continuous", duration=0.05, **tkw):
              controller=Controller("regressor", 2.0, 15.0), law=WeightLaw(regressor_gains=(1e-3, 1e-2, 10.0)),
              time=TimeBase(0.05, 1e-4, log_interval=1e-3)),
 ], ids=["coulomb", "stribeck", "stribeck-sampled", "lugre", "tanh-rk4", "regressor"])
+@pytest.mark.slow
 def test_kernel_is_bit_identical_to_its_python_twin(scenario):
     fast = simulate(scenario, log_weights=True)
     slow = simulate(scenario, log_weights=True, oracle=True)
@@ -128,6 +129,7 @@ def test_regressor_controller_learns_the_coulomb_level():
     assert res.summary["rms_e_last"] < 1e-3
 
 
+@pytest.mark.slow
 def test_whole_kernel_in_plain_python_is_bit_identical(tmp_path):
     """With NUMBA_DISABLE_JIT=1 every function (phi_row, the plant step, the controller) runs
     as plain Python: the compiled kernel must give the same bits."""

@@ -172,6 +172,7 @@ def test_warm_start_takes_the_model_basis_and_weights(friction_model, tmp_path):
     assert again.controller.initial_weights == sc.controller.initial_weights
 
 
+@pytest.mark.slow
 def test_warm_start_converges_faster_and_frozen_stays_put(friction_model, tmp_path):
     src = str(tmp_path / "s.toml")
     cold = simulate(scenario_from_dict(_warm_scenario(tmp_path, None), source=src))

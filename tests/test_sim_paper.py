@@ -47,6 +47,7 @@ def test_exact_compensation_is_the_ideal(study):
     assert ex["rms_e_last5s"] < min(_run(study, "pd_fsnn", n)["rms_e_last5s"] for n in (2, 5))
 
 
+@pytest.mark.slow
 def test_cli_paper_json_and_out(tmp_path, capsys):
     assert main(["paper", "--json", "--no-alternatives", "--out", str(tmp_path)]) == 0
     d = json.loads(capsys.readouterr().out)

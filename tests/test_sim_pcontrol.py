@@ -30,6 +30,7 @@ def _scenario(kind="pd_fsnn", **law):
 
 
 @pytest.mark.parametrize("law", [{}, {"sigma": 0.05}], ids=["eq28", "sigma-mod"])
+@pytest.mark.slow
 def test_input_output_response_agrees_with_the_fast_simulator(law):
     sc = _scenario(**law)
     fast = simulate(sc)

@@ -22,6 +22,7 @@ def stiff():
     return base, simulate(base), simulate(base.with_overrides({"time.mode": "rk4"}))
 
 
+@pytest.mark.slow
 def test_rk4_on_the_stiff_loop_substeps_and_matches_continuous_and_lsoda(stiff):
     ct = pytest.importorskip("control")
     from fsnn_toolbox.sim.pcontrol import closed_loop_nlsys, initial_state

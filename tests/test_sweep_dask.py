@@ -30,6 +30,7 @@ SPEC = {
 }
 
 
+@pytest.mark.slow
 def test_local_cluster_two_workers_matches_local(tmp_path):
     from dask.distributed import Client, LocalCluster
 
@@ -51,6 +52,7 @@ def test_local_cluster_two_workers_matches_local(tmp_path):
     pd.testing.assert_frame_equal(again.runs, run_chunk(spec, 0, spec.n_runs), check_exact=True)
 
 
+@pytest.mark.slow
 def test_scheduler_local_starts_and_stops_a_cluster(tmp_path):
     spec = sweep_from_dict({**SPEC, "sweep": {**SPEC["sweep"], "samples": 1, "chunk_size": 1}}, source="d.toml")
     res = run_sweep(spec, tmp_path, scheduler="local", workers=2)

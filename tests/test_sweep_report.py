@@ -131,6 +131,7 @@ def test_section_from_a_sweep_folder(tmp_path):
         robustness_section_from_folder(tmp_path / "nothing")
 
 
+@pytest.mark.slow
 def test_robustness_section_appears_in_the_report(tmp_path):
     from fsnn_toolbox.errors import ConfigError
     from fsnn_toolbox.report import build_report, load_recipe
