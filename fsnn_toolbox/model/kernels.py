@@ -31,7 +31,7 @@ __all__ = ["phi_row", "phi_matrix", "phi_rows", "delta_epoch", "basis_kernel_arg
 guard_cache(__name__, [_impl])
 
 
-def basis_kernel_args(basis: FourierBasis | None) -> tuple[Any, ...]:
+def basis_kernel_args(basis: FourierBasis | None, *, specialised: bool = True) -> tuple[Any, ...]:
     """``(center, omega, lo, hi, nh, form, jidx, jkind, jvs, work_size)`` of a basis: the
     arrays of :meth:`FourierBasis.kernel_args` and the scratch length of one row.
 
@@ -40,6 +40,10 @@ def basis_kernel_args(basis: FourierBasis | None) -> tuple[Any, ...]:
     basis : FourierBasis or None
         The basis; None gives a one-harmonic placeholder on ``[-1, 1]`` (a loop without an
         FSNN never evaluates it, but the compiled signature stays the same).
+    specialised : bool
+        The basis shape code in the ``form`` slot (a kernel that takes it as a compile-time
+        constant is compiled once per shape); False: the plain form code (one compiled kernel
+        for every shape of the form, the same features bit for bit).
 
     Returns
     -------
@@ -47,4 +51,9 @@ def basis_kernel_args(basis: FourierBasis | None) -> tuple[Any, ...]:
     """
     if basis is None:
         basis = FourierBasis((1,), ((-1.0, 1.0),), (1.0,))
-    return (*basis.kernel_args(specialised=True), basis.work_size)
+    args = basis.kernel_args(specialised=specialised)
+    if not specialised:
+        # typed as a compile-time constant too: a plain int would make a kernel that asks
+        # for a literal (numba.literally) type itself anew at every call
+        args = (*args[:5], _impl.ShapeCode(int(args[5])), *args[6:])
+    return (*args, basis.work_size)

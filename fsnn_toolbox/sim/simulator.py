@@ -568,6 +568,15 @@ MAX_STEPS = 50_000_000
 MAX_LOG_VALUES = 100_000_000
 #: neuron-steps of one run (FSNN_MAX_NEURON_STEPS): a closed-loop basis too large for the run
 MAX_NEURON_STEPS = 5_000_000_000
+#: neuron-steps (steps x FSNN weights) from which one run's closed loop is compiled for its
+#: basis shape (the feature loops unrolled) rather than for its plain form.  Measured
+#: (benchmarks/bench_compile.py, paper_n5: 101 neurons, 4e5 steps): the shape's loop costs
+#: about 46 s of CPU to compile once and saves about 3 ns per neuron-step (0.08 s against
+#: 0.20 s for that run), so a run pays its compile back by itself only past about 1.5e10
+#: neuron-steps; below, every shape shares the one loop compiled per form (the main job's
+#: five loops: one compile instead of three).  The batch kernel (sweeps) keeps the
+#: specialisation.  The features, and so the results, are the same bit for bit.
+SPECIALISE_NEURON_STEPS = 10_000_000_000
 
 
 def _loop_neurons(sc: Scenario) -> int:
@@ -693,7 +702,7 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
     acc = np.zeros(L.N_ACC)
     status = np.zeros(2)
     w = pk.w0.copy()
-    bargs = basis_kernel_args(pk.basis)
+    bargs = basis_kernel_args(pk.basis, specialised=nw > 0 and n_steps_total * nw >= SPECIALISE_NEURON_STEPS)
     scratch = np.zeros(K.scratch_size(int(bargs[-1]), nw, pk.xsel.shape[0]))
     fn = getattr(K._loop_core, "py_func", K._loop_core) if oracle else K._loop_core
     n_steps = n_steps_total
