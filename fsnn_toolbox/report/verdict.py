@@ -441,14 +441,15 @@ def _run_e_bound(gains: Any, eps_network: float) -> tuple[float, str]:
     replaces the fit's.  For the other laws the design check's bound stands.
     """
     e_fit = float(gains.e_bound)
+    if not (math.isfinite(eps_network) and gains.law == "gradient"):
+        return e_fit, "eps_N from the fit"
     b_fit = float(gains.bounds.disturbance_total)
-    if (math.isfinite(eps_network) and gains.law == "gradient" and b_fit > 0
-            and math.isfinite(e_fit)):
+    if b_fit > 0 and math.isfinite(e_fit):
         b_run = eps_network + float(gains.disturbance_bound)
         return e_fit * b_run / b_fit, (f"eps_N = {eps_network:.3g} N m of this run's network "
                                        f"(least squares of its basis to the plant's friction "
                                        f"over the window; the fit's is {gains.eps.eps_bound:.3g})")
-    return e_fit, f"eps_N = {gains.eps.eps_bound:.3g} N m from the fit"
+    return e_fit, "eps_N from the fit"
 
 
 def closed_loop_rows(runs: list[Any], gains: Any, recipe: Any) -> list[VerdictRow]:
