@@ -61,8 +61,10 @@ def _fit(args: argparse.Namespace) -> int:
     from ._guard import guard_outputs
 
     guard_outputs([("-o", args.output)], [("SPEC.toml", args.spec)])
+    from .._progress import say
+
     spec = load_robot_spec(args.spec)
-    model = fit_robot(spec)
+    model = fit_robot(spec, progress=lambda m: say(f"fsnn robot fit: {m}"))
     model.save(args.output)
     joints = list(model.joint_names)
     fs, lin = model.fits["fsnn"], model.fits["linear"]
@@ -113,6 +115,14 @@ def _compare(args: argparse.Namespace) -> int:
 
         if args.simulate < 0 or not args.window > 0:
             raise ParameterError("--simulate must be >= 0 windows and --window > 0 s")
+        for p in preds:
+            # windows that fit in the log: a bound before anything is allocated
+            span = float(p.log.t[-1] - p.log.t[0])
+            if args.window > span:
+                raise ParameterError(f"--window {args.window:g} s is longer than {p.log.label} ({span:g} s)")
+            if args.simulate > p.log.t.size:
+                raise ParameterError(f"--simulate {args.simulate} windows: more than the {p.log.t.size} samples "
+                                     f"of {p.log.label}")
         for r, p in zip(runs, preds):
             r["simulation"] = simulate_windows(model, p.log, args.simulate, args.window)
     if args.output:

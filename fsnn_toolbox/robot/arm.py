@@ -22,6 +22,9 @@ __all__ = ["Arm", "pinocchio", "INSTALL_HINT", "PARAM_NAMES"]
 
 INSTALL_HINT = "pip install 'fsnn_toolbox[robot]'"
 
+#: frame names taken as the flange when the spec names none (ROS-Industrial, common URDFs)
+FLANGE_NAMES = ("tool0", "flange", "ee_link", "tool", "end_effector")
+
 #: Pinocchio's order of a link's 10 standard parameters
 PARAM_NAMES = ("m", "mx", "my", "mz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 
@@ -47,7 +50,8 @@ class Arm:
     joints : sequence of str, optional
         Joint names in log order; by default the URDF's order of its moving joints.
     flange : str, optional
-        The frame a payload is attached to.
+        The frame a payload is attached to; by default the first of :data:`FLANGE_NAMES`
+        the URDF has (or none: then a payload is an error).
 
     Raises
     ------
@@ -90,6 +94,8 @@ class Arm:
             self.order = np.array([names.index(j) for j in joints], dtype=np.int64)
         else:
             self.order = np.arange(len(names), dtype=np.int64)
+        if flange is None:
+            flange = next((f for f in FLANGE_NAMES if model.existFrame(f)), None)
         self.flange = flange
         self._flange_id: int | None = None
         if flange is not None:
@@ -177,11 +183,33 @@ class Arm:
         if mass == 0:
             return out
         if self._flange_id is None:
-            raise ConfigError(f"{self.label}: a payload needs the flange frame it hangs on (robot.flange)")
+            raise ConfigError(f"{self.label}: a payload needs the flange frame it hangs on: the URDF has none "
+                              f"of {list(FLANGE_NAMES)}; name it with robot.flange")
         fr = self.model.frames[self._flange_id]
         inertia = pin.Inertia(float(mass), np.asarray(com, dtype=np.float64), np.zeros((3, 3)))
         j = int(fr.parentJoint) - 1
         out[10 * j:10 * j + 10] = fr.placement.act(inertia).toDynamicParameters()
+        return out
+
+    def payload_moment_columns(self) -> NDArray[np.float64]:
+        """``(10 n, 3)``: the standard parameters added per unit of the payload's first moment
+        ``m c`` (kg m, flange frame) — the columns of an identified payload centre.
+
+        The spatial-inertia transform is linear in the 10 parameters, so each column is the
+        difference of two transformed inertias that differ in one first moment.
+        """
+        pin = pinocchio()
+        out = np.zeros((10 * len(self.link_names), 3))
+        if self._flange_id is None:
+            return out
+        fr = self.model.frames[self._flange_id]
+        j = int(fr.parentJoint) - 1
+        ref = np.array([1.0, 0, 0, 0, 1.0, 0, 1.0, 0, 0, 1.0])
+        base = fr.placement.act(pin.Inertia.FromDynamicParameters(ref)).toDynamicParameters()
+        for k in range(3):
+            e = ref.copy()
+            e[1 + k] = 1.0
+            out[10 * j:10 * j + 10, k] = fr.placement.act(pin.Inertia.FromDynamicParameters(e)).toDynamicParameters() - base
         return out
 
     def forward_dynamics(self, pi: NDArray[np.float64], armature: NDArray[np.float64], q: NDArray[np.float64],

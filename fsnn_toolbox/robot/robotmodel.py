@@ -11,10 +11,8 @@ classic IDIM baseline).
 from __future__ import annotations
 
 import json
-import math
 import os
-import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -218,7 +216,7 @@ class RobotModel:
         rr = RunRegressors.build(self.arm, log, armature=self.armature)
         tau = {}
         for k, fit in self.fits.items():
-            X = design_matrix(rr, self.base, fit.friction)
+            X = design_matrix(rr, self.base, fit.friction, fit.payload_masses)
             tau[k] = X @ fit.theta + rr.payload
         return RobotPrediction(log, tau, self.joint_names)
 
@@ -242,6 +240,7 @@ class RobotModel:
                               "folds": self.friction_spec.folds, "shape": self.friction_spec.shape},
             "models": {k: {"theta": f.theta.tolist(), "std": f.std.tolist(), "n_harmonics": f.n_harmonics,
                            "standard": None if f.standard is None else f.standard.tolist(),
+                           "payload_masses": list(f.payload_masses),
                            "ridge": f.ridge, "cv": f.cv, "joint_sigma": f.joint_sigma.tolist(),
                            "friction": [fr.to_dict() for fr in f.friction]} for k, f in self.fits.items()},
             "fit_runs": self.fit_runs, "data_sha256": self.data_sha256,
@@ -286,7 +285,8 @@ class RobotModel:
             for k, m in d["models"].items():
                 fr = [JointFriction.from_dict(x) for x in m["friction"]]
                 theta = np.asarray(m["theta"], dtype=np.float64)
-                if theta.size != nb + sum(f.n_features for f in fr) or len(fr) != arm.n_joints:
+                pm = tuple(float(x) for x in m.get("payload_masses", []))
+                if theta.size != nb + sum(f.n_features for f in fr) + 3 * len(pm) or len(fr) != arm.n_joints:
                     raise ModelFileError(f"{label}: models.{k}: {theta.size} weights do not match its "
                                          "base parameters and friction bases")
                 std_p = m.get("standard")
@@ -295,7 +295,7 @@ class RobotModel:
                 fits[k] = FrictionFit(k, fr, theta, np.asarray(m["std"], dtype=np.float64), m["n_harmonics"],
                                       float(m["ridge"]), m.get("cv", []),
                                       np.asarray(m.get("joint_sigma", []), dtype=np.float64),
-                                      None if std_p is None else np.asarray(std_p, dtype=np.float64))
+                                      None if std_p is None else np.asarray(std_p, dtype=np.float64), pm)
             if set(fits) != set(MODEL_KINDS):
                 raise ModelFileError(f"{label}: models must be {list(MODEL_KINDS)}, got {sorted(fits)}")
             return cls(name=str(d["name"]), arm=arm, drive_gains=tuple(float(g) for g in d["drive_gains"]),
@@ -334,7 +334,8 @@ def load_robot_model(path: str | os.PathLike[str]) -> RobotModel:
     return RobotModel.from_dict(d, str(p))
 
 
-def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> RobotModel:
+def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None,
+              progress: Callable[[str], None] | None = None) -> RobotModel:
     """Identify an arm from the runs of a robot spec.
 
     Parameters
@@ -342,6 +343,8 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> Rob
     spec : RobotSpec
     logs : sequence of RobotLog, optional
         Already-read runs (default: read ``spec.runs``).
+    progress : callable, optional
+        Called with one line per stage (the CLI prints them on stderr).
 
     Returns
     -------
@@ -350,22 +353,31 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> Rob
         cross-validated choices.
     """
     arm = Arm.from_urdf(spec.urdf, joints=spec.joints, flange=spec.flange)
+    if any(r.payload_mass > 0 for r in spec.runs) and arm.flange is None:
+        arm.payload_params(1.0)  # raises the one message: the URDF has no flange frame for the payload
+    say = progress or (lambda _m: None)
     if logs is None:
         logs = [read_robot_log(r.path, spec.layout, n_joints=arm.n_joints, drive_gains=spec.drive_gains,
                                payload_mass=r.payload_mass, payload_com=r.payload_com, label=r.label)
                 for r in spec.runs]
     runs = [RunRegressors.build(arm, lg, armature=spec.armature) for lg in logs]
+    # the first line once the input is read (a bad input stays a one-line error)
+    say(f"{len(logs)} run(s), {sum(lg.n_samples for lg in logs)} samples of {arm.n_joints} joints")
     names = [*arm.param_names, *(f"{j}.armature" for j in arm.joint_names)]
     base = base_parameters(np.concatenate([rr.W.reshape(-1, rr.W.shape[2]) for rr in runs]), names)
     fits = {}
     kinds = ("fsnn", "linear")
+    payloads = sorted({r.payload_mass for r in logs if r.payload_mass > 0}) if spec.payload == "identify" else []
     for k in kinds:
-        with warnings.catch_warnings():
-            fits[k] = fit_friction_model(k, runs, base, spec.friction, arm.joint_names,
-                                         filtered=spec.filter_torque)
+        n_cand = len(spec.friction.ridge) * (len(spec.friction.n_harmonics) if k == "fsnn" else 1)
+        say(f"{k} friction: {n_cand} candidate(s) x {spec.friction.folds} folds"
+            + (" (shape-constrained QPs)" if k == "fsnn" and spec.friction.shape else ""))
+        fits[k] = fit_friction_model(k, runs, base, spec.friction, arm.joint_names, filtered=spec.filter_torque,
+                                     payloads=payloads)
         if spec.physical:
             from .idim import make_physical
 
+            say(f"{k} friction: physically consistent solve (IPOPT)")
             fits[k] = make_physical(fits[k], runs, base, arm.nominal_params(), filtered=spec.filter_torque)
     model = RobotModel(name=spec.name, arm=arm, drive_gains=spec.drive_gains, layout=spec.layout,
                        armature=spec.armature, base=base, fits=fits, friction_spec=spec.friction,
@@ -377,7 +389,3 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None) -> Rob
                                "rel_err_percent": f["fsnn"]["rel_err_percent"],
                                "baseline_rel_err_percent": f["linear"]["rel_err_percent"]})
     return model
-
-
-def _nan_none(x: float) -> float | None:
-    return x if math.isfinite(x) else None
