@@ -78,14 +78,22 @@ def test_fit_validate_on_a_bad_log_writes_no_model(tmp_path):
     assert not (tmp_path / "m.json").exists()
 
 
+@pytest.fixture(scope="module")
+def robot_model(tmp_path_factory):
+    require_module("pinocchio", "robot")
+    d = tmp_path_factory.mktemp("robot")
+    spec = _spec(d)
+    r = _fsnn("robot", "fit", str(spec), "-o", str(d / "m.json"), "--quiet")
+    assert r.returncode == 0, r.stderr
+    return d
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("extra, needle", [
     (["--simulate", "1000000000"], "more than the"),
     (["--simulate", "2", "--window", "1e308"], "is longer than"),
 ])
-def test_robot_compare_windows_are_bounded_by_the_log(tmp_path, extra, needle):
-    require_module("pinocchio", "robot")
-    spec = _spec(tmp_path)
-    r = _fsnn("robot", "fit", str(spec), "-o", str(tmp_path / "m.json"), "--quiet")
-    assert r.returncode == 0, r.stderr
-    r = _fsnn("robot", "compare", str(tmp_path / "m.json"), str(tmp_path / "a.csv"), *extra)
+def test_robot_compare_windows_are_bounded_by_the_log(robot_model, extra, needle):
+    d = robot_model
+    r = _fsnn("robot", "compare", str(d / "m.json"), str(d / "a.csv"), *extra)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and needle in r.stderr, r.stderr

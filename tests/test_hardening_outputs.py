@@ -171,6 +171,7 @@ def test_a_termination_during_a_write_removes_the_temporary_file(tmp_path, signa
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_a_fifo_as_a_scenario_log_is_read_with_the_silence_limit(tmp_path):
     import threading
 
@@ -208,6 +209,7 @@ step = 0.001
     assert r.returncode == 0, r.stderr
 
 
+@pytest.mark.slow
 def test_a_sweep_of_a_model_plant_writes_nothing(tmp_path):
     log = tmp_path / "log.csv"
     k = np.arange(400)
@@ -251,6 +253,7 @@ def _velocity_model(tmp_path, weights=None):
     return m
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("w, needle", [(0.0, "friction is zero"), (1e300, "not finite numbers")])
 def test_hunting_predictions_of_a_degenerate_model_say_nothing_to_predict(tmp_path, w, needle):
     m = _velocity_model(tmp_path, w)
@@ -259,6 +262,7 @@ def test_hunting_predictions_of_a_degenerate_model_say_nothing_to_predict(tmp_pa
     assert needle in r.stdout and "no prediction" in r.stdout
 
 
+@pytest.mark.slow
 def test_hunting_reads_its_model_from_a_stream_and_prints_progress(tmp_path):
     m = _velocity_model(tmp_path)
     env = dict(os.environ, PYTHONPATH=ROOT, FSNN_PROGRESS="1")

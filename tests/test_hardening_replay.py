@@ -117,6 +117,7 @@ def test_scoring_the_controller_alone_is_what_the_issue_saw(drive_log):
     assert exact.extra["replay"]["force"]["rel_error_pct"] > 20.0
 
 
+@pytest.mark.slow
 def test_printed_figure_equals_the_csv_figure(drive_log, tmp_path):
     log, *_ = drive_log
     toml = tmp_path / "rp.toml"
