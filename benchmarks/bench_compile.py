@@ -44,9 +44,10 @@ def _fsnn(*args: str) -> list[str]:
     return [sys.executable, "-m", "fsnn_toolbox.cli", *args]
 
 
-def _run(cmd: list[str], cache: str, ok: tuple[int, ...] = (0,)) -> tuple[float, float, str]:
+def _run(cmd: list[str], cache: str, ok: tuple[int, ...] = (0,),
+         extra_env: dict[str, str] | None = None) -> tuple[float, float, str]:
     """Wall and CPU time (user + sys) of ``cmd`` in a child with ``NUMBA_CACHE_DIR=cache``."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+    env = {**os.environ, "NUMBA_CACHE_DIR": cache, **(extra_env or {})}
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env, timeout=1800)
@@ -79,6 +80,9 @@ def main() -> None:
     ap.add_argument("--only", default="report,simulate,fit",
                     help="comma-separated jobs among report, simulate, fit")
     ap.add_argument("--json", action="store_true", help="also print the results as one JSON object")
+    ap.add_argument("--compare-specialised", action="store_true",
+                    help="also run each job with every closed loop compiled for its basis shape "
+                         "(FSNN_SPECIALISE_NEURON_STEPS=0, the policy before issue 28), in the same run")
     args = ap.parse_args()
     only = set(args.only.split(","))
     load0 = os.getloadavg()
@@ -88,10 +92,14 @@ def main() -> None:
     with tempfile.TemporaryDirectory(prefix="fsnn-bench-compile-") as tmp:
         out = os.path.join(tmp, "out")
         os.makedirs(out)
-        for label, cmd, ok in _jobs(only, out):
+        variants = [("", {})]
+        if args.compare_specialised:
+            variants.append((" [specialised]", {"FSNN_SPECIALISE_NEURON_STEPS": "0"}))
+        for (label0, cmd, ok), (tag, extra) in ((j, v) for j in _jobs(only, out) for v in variants):
+            label = label0 + tag
             cache = tempfile.mkdtemp(prefix="numba-", dir=tmp)
-            cold, cold_cpu, _ = _run(cmd, cache, ok)
-            warm, warm_cpu, stdout = _run(cmd, cache, ok)
+            cold, cold_cpu, _ = _run(cmd, cache, ok, extra)
+            warm, warm_cpu, stdout = _run(cmd, cache, ok, extra)
             row = {"job": label, "cold_s": cold, "cold_cpu_s": cold_cpu, "warm_s": warm,
                    "warm_cpu_s": warm_cpu, "compile_s": cold - warm}
             if label.startswith("report"):
@@ -100,14 +108,14 @@ def main() -> None:
                 except json.JSONDecodeError:
                     pass
             rows.append(row)
-            print(f"  {label:32s} cold {cold:7.1f} s ({cold_cpu:6.1f} s CPU)   warm {warm:6.1f} s "
+            print(f"  {label:45s} cold {cold:7.1f} s ({cold_cpu:6.1f} s CPU)   warm {warm:6.1f} s "
                   f"({warm_cpu:5.1f} s CPU)   first run costs {cold - warm:6.1f} s more", flush=True)
             if "stages" in row:
                 print("      warm stages (s): " + ", ".join(f"{k} {v:.2f}" for k, v in row["stages"].items()))
             shutil.rmtree(cache, ignore_errors=True)
     load1 = os.getloadavg()
     print(f"load average after: {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")
-    main_job = next((r for r in rows if r["job"].startswith("report")), None)
+    main_job = next((r for r in rows if r["job"] == "report brake_wheel"), None)
     if main_job is not None:
         print(f"main job: first run {main_job['cold_s']:.1f} s (goal <= 60 s: "
               f"{'met' if main_job['cold_s'] <= 60 else 'NOT met'}), second {main_job['warm_s']:.1f} s "

@@ -575,7 +575,8 @@ MAX_NEURON_STEPS = 5_000_000_000
 #: 0.20 s for that run), so a run pays its compile back by itself only past about 1.5e10
 #: neuron-steps; below, every shape shares the one loop compiled per form (the main job's
 #: five loops: one compile instead of three).  The batch kernel (sweeps) keeps the
-#: specialisation.  The features, and so the results, are the same bit for bit.
+#: specialisation.  The features, and so the results, are the same bit for bit.  Override
+#: with the environment variable FSNN_SPECIALISE_NEURON_STEPS (0: every run specialised).
 SPECIALISE_NEURON_STEPS = 10_000_000_000
 
 
@@ -702,7 +703,10 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
     acc = np.zeros(L.N_ACC)
     status = np.zeros(2)
     w = pk.w0.copy()
-    bargs = basis_kernel_args(pk.basis, specialised=nw > 0 and n_steps_total * nw >= SPECIALISE_NEURON_STEPS)
+    import os
+
+    special = int(float(os.environ.get("FSNN_SPECIALISE_NEURON_STEPS", SPECIALISE_NEURON_STEPS)))
+    bargs = basis_kernel_args(pk.basis, specialised=nw > 0 and n_steps_total * nw >= special)
     scratch = np.zeros(K.scratch_size(int(bargs[-1]), nw, pk.xsel.shape[0]))
     fn = getattr(K._loop_core, "py_func", K._loop_core) if oracle else K._loop_core
     n_steps = n_steps_total
