@@ -10,8 +10,8 @@ import pytest
 TUTORIALS = sorted((Path(__file__).resolve().parents[1] / "docs" / "tutorials").glob("tutorial_*.py"))
 
 
-def test_there_are_seven_tutorials() -> None:
-    assert [p.name[:11] for p in TUTORIALS] == [f"tutorial_0{i}" for i in range(1, 8)]
+def test_there_are_nine_tutorials() -> None:
+    assert [p.name[:11] for p in TUTORIALS] == [f"tutorial_0{i}" for i in range(1, 10)]
 
 
 @pytest.mark.parametrize("path", TUTORIALS, ids=lambda p: p.name)

@@ -11,7 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pin = pytest.importorskip("pinocchio")
+from tests._support import REQUIRE_ALL, have_module  # noqa: E402
+
+if not have_module("pinocchio") and REQUIRE_ALL:
+    raise RuntimeError("FSNN_REQUIRE_ALL=1 but Pinocchio is not installed: pip install 'fsnn_toolbox[robot]'")
+pin = pytest.importorskip("pinocchio", reason="robot identification needs Pinocchio: pip install 'fsnn_toolbox[robot]'")
 
 from fsnn_toolbox.cli import main  # noqa: E402
 from fsnn_toolbox.data.rows import TruncatedRowWarning, complete_rows  # noqa: E402
