@@ -189,12 +189,15 @@ class _Terminated(BaseException):
         self.signum = signum
 
 
-def _catch_termination() -> None:
+def _catch_termination() -> dict[int, Any]:
+    """Turn SIGTERM/SIGHUP into :class:`_Terminated` while a command runs; returns the
+    handlers replaced (restored by :func:`_restore_signals` when the command ends)."""
     import signal
     import threading
 
+    old: dict[int, Any] = {}
     if threading.current_thread() is not threading.main_thread():
-        return
+        return old
 
     def handler(signum: int, frame: object) -> None:
         raise _Terminated(signum)
@@ -202,7 +205,15 @@ def _catch_termination() -> None:
     for name in ("SIGTERM", "SIGHUP"):
         sig = getattr(signal, name, None)
         if sig is not None and signal.getsignal(sig) in (signal.SIG_DFL, None):
-            signal.signal(sig, handler)
+            old[sig] = signal.signal(sig, handler)
+    return old
+
+
+def _restore_signals(old: dict[int, Any]) -> None:
+    import signal
+
+    for sig, h in old.items():
+        signal.signal(sig, h if h is not None else signal.SIG_DFL)
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -218,7 +229,7 @@ def run_command(args: argparse.Namespace) -> int:
 
     warnings.showwarning = _showwarning
     _PENDING.clear()
-    _catch_termination()
+    old_handlers = _catch_termination()
     set_quiet(bool(getattr(args, "quiet", False)))
     prog = f"fsnn {args.command}"
     try:
@@ -260,3 +271,4 @@ def run_command(args: argparse.Namespace) -> int:
         return 128 + exc.signum
     finally:
         _PENDING.clear()
+        _restore_signals(old_handlers)
