@@ -284,3 +284,14 @@ def test_help_does_not_import_heavy_modules():
     )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert r.stdout.strip() == ""
+
+
+def test_fit_output_over_validate_log_refused(log, tmp_path, capsys):
+    """``-o`` naming a ``--validate`` log is refused (exit 2) and the log is left as it was."""
+    other = tmp_path / "b.csv"
+    other.write_bytes(log.read_bytes())
+    before = other.read_bytes()
+    code, out, err = run(["fit", str(log), "--target", "tau", "--input", "q", "--harmonics", "2",
+                          "--validate", str(other), "-o", str(other)], capsys)
+    assert code == 2 and "--validate" in err and len(err.strip().splitlines()) == 1, err
+    assert other.read_bytes() == before

@@ -364,7 +364,8 @@ def run(args: argparse.Namespace) -> int:
 
         if not (math.isfinite(args.oe_window) and args.oe_window > 0):
             raise ParameterError(f"--oe-window must be a finite number of seconds > 0, got {args.oe_window!r}")
-    guard_outputs([("-o", args.output)], [("DATA.csv", args.data)])
+    guard_outputs([("-o", args.output)],
+                  [("DATA.csv", args.data)] + [("--validate", v) for v in args.validate or ()])
 
     if args.oe_max_nfev < 1:
         raise ParameterError(f"--oe-max-nfev must be >= 1, got {args.oe_max_nfev}")
