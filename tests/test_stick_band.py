@@ -97,6 +97,26 @@ def test_two_stage_band_on_the_shipped_log(two_stage, tmp_path) -> None:  # noqa
     assert lo == pytest.approx(b.f0_minus, abs=1e-6) and hi == pytest.approx(b.f0_plus, abs=1e-6)
 
 
+def test_two_stages_share_one_boundary(two_stage) -> None:  # noqa: ANN001
+    """Neither stage's estimation rows reach into the validation part the verdict judges (on
+    this log the stages' own 80 % boundaries differ by 0.29 s: 19.699 s and 19.408 s)."""
+    ds = two_stage.dataset
+    t = ds.column(ds.time)
+    t_val0 = float(t[two_stage.n_estimation])              # the validation part's first time
+    st = two_stage.stages
+    assert st["inertia"]["estimation_end_s"] == st["friction"]["estimation_end_s"]
+    assert st["inertia"]["estimation_end_s"] < t_val0
+    assert float(t[two_stage.n_estimation - 1]) == st["friction"]["estimation_end_s"]
+    # stage 1's rows (transitions out) at or before the boundary: exactly its row count
+    loaded1 = load_fit_data(LOG, **KW, time="t_s", position="q_rad", cutoff=50.0)
+    from fsnn_toolbox.data import exclude_transitions
+
+    s1, _ = exclude_transitions(loaded1, 0.05, column="velocity")
+    t1 = s1.column(s1.time)
+    assert np.count_nonzero(t1 <= st["inertia"]["estimation_end_s"]) == st["inertia"]["rows"]
+    assert st["inertia"]["rows"] < round(0.8 * t1.size)    # the shared cut is the earlier one
+
+
 def test_two_stage_keeps_the_stribeck_region(two_stage, loaded) -> None:  # noqa: ANN001
     """Below 0.1 rad/s the two-stage curve is within 0.1 N m RMS of the true friction (the
     one-stage fit, trained without the low-speed samples, misses it)."""

@@ -488,6 +488,15 @@ def _fit_loaded(
     if exclude_below is not None:
         ds = ds.exclude_below(exclude_column or inputs[0], exclude_below)
     est, val = ds.split(valid_fraction)
+    stuck_rows = None
+    if stick_band is not None:
+        # both stages end their estimation part at one time stamp, the earlier of their own
+        # 80 % boundaries: neither the inertia (stage 1) nor the curve (stage 2) sees a row
+        # of the validation part the verdict judges
+        stuck_rows = _stuck_rows(full, path, target=target, column=exclude_column or inputs[0],
+                                 stick_velocity=stick_velocity, min_stuck=min_stuck)
+        t_cut = min(_est_end(est), _est_end(stuck_rows[3].split(valid_fraction)[0]))
+        est, val = _split_at(ds, t_cut)
     cols = inputs + linear
     model = FSNNRegressor(
         n_harmonics,
@@ -519,10 +528,10 @@ def _fit_loaded(
     band = None
     stages: dict[str, Any] = {}
     if stick_band is not None:
+        assert stuck_rows is not None
         ds, est, val, model, band, stages = _friction_stage(
-            full, model, path, target=target, inputs=inputs, linear=linear,
-            column=exclude_column or inputs[0], stick_velocity=stick_velocity,
-            min_stuck=min_stuck, valid_fraction=valid_fraction, n_stage1=len(est))
+            stuck_rows, model, path, target=target, inputs=inputs, linear=linear,
+            column=exclude_column or inputs[0], t_cut=_est_end(est), n_stage1=len(est))
         Xe, ye = est.matrix(cols), est.column(target)
     n_in = len(inputs)
     gram = model._ne.full_gram() if getattr(model, "_ne", None) is not None else None
@@ -587,28 +596,53 @@ def _fit_loaded(
     )
 
 
-def _friction_stage(full: Dataset, stage1: FSNNRegressor, path: Any, *, target: str,
-                    inputs: list[str], linear: list[str], column: str,
-                    stick_velocity: float | None, min_stuck: float | None,
-                    valid_fraction: float, n_stage1: int) -> tuple[Any, ...]:
-    """Stage 2 of ``stick_band="events"``: the linear terms of ``stage1`` fixed, the friction
-    curve fitted on every row of ``full`` outside the stuck intervals, its one-sided limits
-    at rest pinned to the breakaway events' ``F(0+)``, ``F(0-)``."""
-    from ..data.stick import MIN_STUCK_S, static_band_from_events, stick_events
+def _est_end(est: Dataset) -> float:
+    """The last time stamp of an estimation part (its time column)."""
+    assert est.time is not None
+    return float(est.column(est.time)[-1]) if len(est) else -math.inf
+
+
+def _split_at(ds: Dataset, t_cut: float) -> tuple[Dataset, Dataset]:
+    """``ds`` split in time order at ``t_cut``: estimation the rows at or before it."""
+    assert ds.time is not None
+    n_est = int(np.searchsorted(ds.column(ds.time), t_cut, side="right"))
+    if n_est < 1:
+        raise DatasetError(f"no estimation rows at or before t = {t_cut:g} s")
+    return (ds._replace(ds.frame.iloc[:n_est], part="estimation"),
+            ds._replace(ds.frame.iloc[n_est:], part="validation", row_offset=ds.row_offset + n_est))
+
+
+def _stuck_rows(full: Dataset, path: Any, *, target: str, column: str, stick_velocity: float | None,
+                min_stuck: float | None) -> tuple[Any, np.ndarray, np.ndarray, Dataset]:
+    """The stick events of ``full``, its time column, its stuck-row mask and ``full`` without
+    those rows (stage 2's dataset)."""
+    from ..data.stick import MIN_STUCK_S, stick_events
 
     if full.time is None:
         raise DatasetError(f"{path}: stick_band='events' needs a time column (--time)")
-    drive = full.column(target)
-    ev = stick_events(full.column(full.time), full.column(column), drive,
+    t_full = full.column(full.time)
+    ev = stick_events(t_full, full.column(column), full.column(target),
                       stick_velocity=stick_velocity,
                       min_stuck=MIN_STUCK_S if min_stuck is None else min_stuck)
     stuck = ev.stuck_mask(len(full))
     ds = full._replace(full.frame.loc[~stuck], n_excluded=full.n_excluded + int(np.count_nonzero(stuck)))
-    est, val = ds.split(valid_fraction)
+    return ev, t_full, stuck, ds
+
+
+def _friction_stage(stuck_rows: tuple[Any, np.ndarray, np.ndarray, Dataset], stage1: FSNNRegressor,
+                    path: Any, *,
+                    target: str, inputs: list[str], linear: list[str], column: str,
+                    t_cut: float, n_stage1: int) -> tuple[Any, ...]:
+    """Stage 2 of ``stick_band="events"``: the linear terms of ``stage1`` fixed, the friction
+    curve fitted on every row outside the stuck intervals (``stuck_rows``, from
+    :func:`_stuck_rows`) up to ``t_cut`` (stage 1's boundary too), its one-sided limits at
+    rest pinned to the breakaway events' ``F(0+)``, ``F(0-)``."""
+    from ..data.stick import static_band_from_events
+
+    ev, t_full, stuck, ds = stuck_rows
+    est, val = _split_at(ds, t_cut)
     # the band from the estimation part's events only: the validation part's judge it
-    t_full = full.column(full.time)
-    t_end = float(est.column(full.time)[-1]) if len(est) else -math.inf
-    band = static_band_from_events(ev.select(t_full[ev.stop] <= t_end))
+    band = static_band_from_events(ev.select(t_full[ev.stop] <= t_cut))
     if not band.complete:
         raise DatasetError(
             f"{path}: stick_band='events' needs at least two slip onsets in each direction in the "
@@ -669,11 +703,13 @@ def _friction_stage(full: Dataset, stage1: FSNNRegressor, path: Any, *, target: 
     model.jump_effect_ = None  # the unconstrained fit's figure: not this solution's
     stages = {
         "inertia": {"rows": n_stage1, "what": "linear terms, least squares on the sliding samples "
-                    "(the transitions' windows out)", "coefficients": dict(zip(linear, coef.tolist()))},
+                    "(the transitions' windows out)", "coefficients": dict(zip(linear, coef.tolist())),
+                    "estimation_end_s": t_cut},
         "friction": {"rows": len(est), "what": "friction curve on every estimation sample but the "
                      f"{len(ev)} stuck intervals (|{column}| < {ev.stick_velocity:.4g} for >= "
                      f"{ev.min_stuck:g} s), linear terms fixed, one-sided limits at rest pinned "
-                     "to the breakaway events", "n_stuck_rows": int(np.count_nonzero(stuck))},
+                     "to the breakaway events", "n_stuck_rows": int(np.count_nonzero(stuck)),
+                     "estimation_end_s": t_cut},
     }
     return ds, est, val, model, band, stages
 
