@@ -84,6 +84,14 @@ def test_weights_converged_adapter() -> None:
     assert weights_converged_of({}) == (None, None, False)
     assert weights_converged_of({"weights_converged": True, "weights_settle_time_s": 2.5}) == (True, 2.5, True)
     assert weights_converged_of({"weights_converged": False, "weights_settle_time_s": None}) == (False, None, True)
+    # the converged time is the combined one (weights and error settled), not the weights' alone
+    both = {"weights_converged": True, "weights_settle_time_s": 2.5, "error_settle_time_s": 7.25,
+            "settle_time_s": 7.25}
+    assert weights_converged_of(both) == (True, 7.25, True)
+    from fsnn_toolbox.report.study import _settle_s
+
+    assert _settle_s(both) == 7.25
+    assert weights_converged_of({**both, "weights_converged": False, "settle_time_s": None}) == (False, None, True)
 
 
 def _brake_recipe(folder: Path, *, poor: bool, closed_loop: bool = False) -> Path:

@@ -13,8 +13,10 @@ DESCRIPTION = (
     "the maximum, mapped to the continuous gain F = eta / 0.01 s), the alternatives behind the "
     "choices the paper leaves open, a learning-rate sweep (settle time against F) and a "
     "transfer test (weights frozen, another trajectory; inputs (q_d, q_d'), (q_d'), (q')). "
-    "Every adaptive run reports weights_converged and weights_settle_time_s (null when not "
-    "converged) by a criterion independent of the run length. JSON: "
+    "Every adaptive run reports weights_converged, settle_time_s (the converged time: the "
+    "weights and the error settled; null when not converged) and weights_settle_time_s (the "
+    "weights' test alone; null when it does not settle) by a criterion independent of the run "
+    "length. JSON: "
     '{"duration_s", "runs": [...], "alternatives": [...], "choices": {...}, '
     '"learning_rate_sweep": [...], "transfer": [...]}. With --out DIR, writes one CSV '
     "of signals per run and paper.json, atomically."

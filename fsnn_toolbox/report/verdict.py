@@ -404,9 +404,11 @@ def weights_converged_of(summary: dict[str, Any]) -> tuple[bool | None, float | 
     """Read the simulation's convergence verdict from a run's summary.
 
     Adapter for the interface shared with the sim stage: ``weights_converged`` (bool, None
-    without weights) and ``weights_settle_time_s`` (s, None when not converged).  A summary
-    without the key (a sim stage that does not measure convergence) gives
-    ``(None, None, False)``: nothing is inferred from the run's length.
+    without weights) and ``settle_time_s`` (s, the converged time: both the weights' and the
+    error's tests settled; None when not converged).  A summary from a sim stage without
+    ``settle_time_s`` falls back to ``weights_settle_time_s`` (the weights' test alone).  A
+    summary without ``weights_converged`` (a sim stage that does not measure convergence)
+    gives ``(None, None, False)``: nothing is inferred from the run's length.
 
     Parameters
     ----------
@@ -423,7 +425,7 @@ def weights_converged_of(summary: dict[str, Any]) -> tuple[bool | None, float | 
     if "weights_converged" not in summary:
         return None, None, False
     c = summary["weights_converged"]
-    t = summary.get("weights_settle_time_s")
+    t = summary.get("settle_time_s", summary.get("weights_settle_time_s"))
     t_f = float(t) if isinstance(t, (int, float)) and not isinstance(t, bool) and math.isfinite(t) else None
     return (None if c is None else bool(c)), t_f, True
 
@@ -485,7 +487,8 @@ def closed_loop_rows(runs: list[Any], gains: Any, recipe: Any) -> list[VerdictRo
             detail = ("not measured: the simulation summary has no 'weights_converged' (the sim "
                       "stage's convergence criterion); a run's end is not a settle time")
         elif conv:
-            detail = (f"the weights settled at {settle:.3g} s by the simulation's criterion"
+            detail = (f"converged at {settle:.3g} s (the weights and the error settled) by the "
+                      "simulation's criterion"
                       if settle is not None else "converged by the simulation's criterion")
         else:
             detail = "the weights did not settle within the run by the simulation's criterion"
