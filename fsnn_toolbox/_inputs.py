@@ -13,6 +13,7 @@ from __future__ import annotations
 import atexit
 import codecs
 import contextlib
+import math
 import os
 import select
 import shutil
@@ -39,10 +40,25 @@ _SPOOL: list[str] = []
 
 
 def _limit(env: str, default: float) -> float:
+    """The limit the environment variable ``env`` sets (a finite number >= 0), else ``default``.
+
+    Raises
+    ------
+    ParameterError
+        ``env`` is set to something else (one line naming the variable: exit status 2).
+    """
+    raw = os.environ.get(env)
+    if raw is None or not raw.strip():
+        return float(default)
     try:
-        return float(os.environ.get(env, default))
+        value = float(raw)
     except ValueError:
-        return default
+        value = math.nan
+    if not (math.isfinite(value) and value >= 0):
+        from .errors import ParameterError
+
+        raise ParameterError(f"environment variable {env}={raw!r}: expected a finite number >= 0")
+    return value
 
 
 def _spool_dir() -> str:

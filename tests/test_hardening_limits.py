@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fsnn_toolbox.cli import main
-from fsnn_toolbox.errors import ResourceLimitError
+from fsnn_toolbox.errors import ParameterError, ResourceLimitError
 from fsnn_toolbox.sim import load_scenario, simulate
 
 
@@ -85,3 +85,16 @@ def test_bounds_are_monotone_in_kv(kv, factor, eps, lam):
     assert b.r_radius <= a.r_radius and b.e_bound <= a.e_bound
     # the smallest K_v for the bound at kv is at most kv
     assert kv_min(a.e_bound, lam=lam, eps_bound=eps) <= kv * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("var", ["FSNN_MAX_STEPS", "FSNN_MAX_LOG_VALUES", "FSNN_MAX_NEURON_STEPS",
+                                 "FSNN_SPECIALISE_NEURON_STEPS"])
+def test_bad_limit_variable_is_one_line_exit_2(monkeypatch, capsys, var):
+    monkeypatch.setenv(var, "abc")
+    sc = load_scenario("paper_n2").with_overrides({"time.duration": 0.01})
+    with pytest.raises(ParameterError, match=var):
+        simulate(sc)
+    if var.startswith("FSNN_MAX_"):  # read before the run starts: the CLI runs nothing
+        assert main(["simulate", "paper_n2", "--quiet"]) == 2  # no first-run compile notice
+        err = capsys.readouterr().err
+        assert var in err and "abc" in err and len(err.strip().splitlines()) == 1, err

@@ -160,3 +160,24 @@ def test_first_run_of_simulate_says_it_compiles(tmp_path):
     second = subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", "simulate", "paper_n2"], cwd=ROOT, env=env,
                             capture_output=True, text=True, timeout=600)
     assert "compiling" not in second.stderr and second.stdout == proc.stdout
+
+
+def test_hunting_bad_progress_after_is_ignored_like_everywhere(tmp_path, monkeypatch, capsys):
+    """``FSNN_PROGRESS_AFTER=abc`` falls back to the default in ``fsnn hunting`` as in every
+    other progress line (it was a ValueError traceback)."""
+    import numpy as np
+
+    from fsnn_toolbox.cli import main
+
+    k = np.arange(2000)
+    v = np.sin(k * 0.02)
+    log = tmp_path / "v.csv"
+    np.savetxt(log, np.c_[k * 1e-2, v, 0.5 * v + np.sign(v)], delimiter=",", header="t_s,velocity,f_N",
+               comments="", fmt="%.17g")
+    m = tmp_path / "m.json"
+    assert main(["fit", str(log), "--target", "f_N", "--input", "velocity", "--harmonics", "2",
+                 "--jump", "velocity", "-o", str(m)]) == 0
+    monkeypatch.setenv("FSNN_PROGRESS_AFTER", "abc")
+    capsys.readouterr()
+    assert main(["hunting", "hunting_lugre_pid", "--model", str(m), "--predict-only"]) == 0
+    assert "Traceback" not in capsys.readouterr().err

@@ -58,7 +58,9 @@ def run(args: argparse.Namespace) -> int:
     import time
 
     t0 = time.perf_counter()
-    after = 0.0 if os.environ.get("FSNN_PROGRESS") == "1" else float(os.environ.get("FSNN_PROGRESS_AFTER", 2.0))
+    from .._progress import _env_float
+
+    after = 0.0 if os.environ.get("FSNN_PROGRESS") == "1" else _env_float("FSNN_PROGRESS_AFTER", 2.0)
 
     def on_run(d: float) -> None:
         # as every progress line: from the start with FSNN_PROGRESS=1, else once the command

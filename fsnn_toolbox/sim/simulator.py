@@ -611,16 +611,17 @@ def check_run_size(scenarios: Sequence[Scenario], *, n_logged_weights: int = 0,
     ------
     ResourceLimitError
         Naming the steps or logged values needed and the limit.
+    ParameterError
+        An ``FSNN_MAX_*`` environment variable that is not a number >= 0.
     """
-    import os
-
     if allow_long or not scenarios:
         return
+    from .._inputs import _limit
     from ..errors import ResourceLimitError
 
-    max_steps = int(float(os.environ.get("FSNN_MAX_STEPS", MAX_STEPS)))
-    max_log = int(float(os.environ.get("FSNN_MAX_LOG_VALUES", MAX_LOG_VALUES)))
-    max_work = int(float(os.environ.get("FSNN_MAX_NEURON_STEPS", MAX_NEURON_STEPS)))
+    max_steps = int(_limit("FSNN_MAX_STEPS", MAX_STEPS))
+    max_log = int(_limit("FSNN_MAX_LOG_VALUES", MAX_LOG_VALUES))
+    max_work = int(_limit("FSNN_MAX_NEURON_STEPS", MAX_NEURON_STEPS))
     total_log = 0
     for sc in scenarios:
         tb = sc.time
@@ -706,9 +707,9 @@ def simulate(scenario: Scenario, *, log_weights: bool = False, raise_on_failure:
     acc = np.zeros(L.N_ACC)
     status = np.zeros(2)
     w = pk.w0.copy()
-    import os
+    from .._inputs import _limit
 
-    special = int(float(os.environ.get("FSNN_SPECIALISE_NEURON_STEPS", SPECIALISE_NEURON_STEPS)))
+    special = int(_limit("FSNN_SPECIALISE_NEURON_STEPS", SPECIALISE_NEURON_STEPS))
     bargs = basis_kernel_args(pk.basis, specialised=nw > 0 and n_steps_total * nw >= special)
     scratch = np.zeros(K.scratch_size(int(bargs[-1]), nw, pk.xsel.shape[0]))
     fn = getattr(K._loop_core, "py_func", K._loop_core) if oracle else K._loop_core
