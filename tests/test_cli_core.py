@@ -295,3 +295,24 @@ def test_fit_output_over_validate_log_refused(log, tmp_path, capsys):
                           "--validate", str(other), "-o", str(other)], capsys)
     assert code == 2 and "--validate" in err and len(err.strip().splitlines()) == 1, err
     assert other.read_bytes() == before
+
+
+def test_fit_json_reports_the_selected_smoothness(log, tmp_path, capsys):
+    """``shape.smoothness`` in ``--json`` is the fitted model's (here chosen by ``--select``),
+    not the ``--smoothness`` option's default 0."""
+    code, out, err = run(["fit", str(log), "--target", "tau", "--input", "q", "--harmonics", "2",
+                          "--select", "smoothness=0.01", "--select-folds", "2",
+                          "-o", str(tmp_path / "m.json"), "--json"], capsys)
+    assert code == 0, err
+    d = json.loads(out)
+    assert d["selection"]["best"]["smoothness"] == pytest.approx(0.01)
+    assert d["shape"]["smoothness"] == pytest.approx(0.01)
+
+
+def test_default_select_criterion_needs_time_position_and_acceleration():
+    from fsnn_toolbox.ident.select import default_criterion
+
+    assert default_criterion("t", "q", ["acceleration"]) == "simulation"
+    assert default_criterion("t", "q", []) == "equation"        # no inertia to integrate
+    assert default_criterion("t", None, ["acceleration"]) == "equation"
+    assert default_criterion(None, "q", ["acceleration"]) == "equation"

@@ -159,7 +159,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="choose harmonics, ridge, smoothness or period_fraction by blocked time-series cross-validation "
                    "on the estimation part only (e.g. harmonics=3..12, ridge=0,1e-3,1e-1; repeatable: "
                    "their product is searched); scored by the free-run simulation error of each left-out "
-                   "block when --time and --position are given, else by the one-step error")
+                   "block when --time and --position are given and --linear has acceleration, else by "
+                   "the one-step error")
     p.add_argument("--select-folds", type=int, default=5, metavar="K",
                    help="contiguous blocks of the estimation part for --select (default 5)")
     p.add_argument("--validate", action="append", default=[], type=input_path, metavar="OTHER.csv",
@@ -289,13 +290,14 @@ def _outside(fit) -> dict:  # noqa: ANN001
 def _select(args: argparse.Namespace, shape_kw: dict):  # noqa: ANN202
     from ..errors import ParameterError
     from ..ident import parse_select, select_hyperparameters
+    from ..ident.select import default_criterion
 
     cand = parse_select(args.select)
     if args.select_folds < 2:
         raise ParameterError(f"--select-folds must be >= 2, got {args.select_folds}")
     if "smoothness" in cand and len(args.inputs) != 1:
         raise ParameterError("--select smoothness needs one --input (the velocity)")
-    crit = "simulation" if (args.time and args.position and "acceleration" in args.linear) else "equation"
+    crit = default_criterion(args.time, args.position, args.linear)
     return select_hyperparameters(
         args.data, cand, criterion=crit, n_folds=args.select_folds, target=args.target, inputs=args.inputs,
         linear=args.linear, time=args.time, position=args.position, cutoff=args.cutoff, edge=args.edge,
@@ -423,7 +425,7 @@ def run(args: argparse.Namespace) -> int:
     payload = {"model": str(args.output), **res.to_dict()}
     info = getattr(res.fit.model, "shape_info_", None)
     payload["shape"] = {"spec": res.fit.document["estimator"].get("shape"),
-                        "smoothness": float(args.smoothness),
+                        "smoothness": float(res.fit.model.smoothness),
                         "solve": info.to_dict() if info is not None else None}
     payload["selection"] = selected.to_dict() if selected is not None else None
     payload["validation_logs"] = validation

@@ -33,7 +33,8 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["SelectResult", "select_hyperparameters", "parse_select", "validate_on_logs", "SELECTABLE"]
+__all__ = ["SelectResult", "select_hyperparameters", "parse_select", "validate_on_logs", "SELECTABLE",
+           "default_criterion"]
 
 #: hyperparameters --select can choose, with their estimator parameter names
 SELECTABLE = {"harmonics": "n_harmonics", "ridge": "ridge", "smoothness": "smoothness",
@@ -131,6 +132,32 @@ class SelectResult:
 def _folds(n: int, k: int) -> list[tuple[int, int]]:
     edges = np.linspace(0, n, k + 1).round().astype(int)
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
+
+
+def default_criterion(time: str | None, position: str | None, linear: Sequence[str]) -> str:
+    """The score ``--select`` (and a recipe's ``select``) uses by default.
+
+    The free-run simulation error needs a time column, a position column and an
+    ``acceleration`` linear regressor (the inertia the simulation integrates); without all
+    three, the one-step (equation) error.
+
+    Parameters
+    ----------
+    time, position : str or None
+        The log's time and position columns.
+    linear : sequence of str
+        The linear regressors.
+
+    Returns
+    -------
+    {"simulation", "equation"}
+
+    Examples
+    --------
+    >>> default_criterion("t_s", "q_rad", ["acceleration"]), default_criterion("t_s", None, [])
+    ('simulation', 'equation')
+    """
+    return "simulation" if (time and position and "acceleration" in linear) else "equation"
 
 
 def select_hyperparameters(path: str | os.PathLike[str], candidates: Mapping[str, Sequence[Any]], *,

@@ -378,9 +378,9 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
         shaped["smoothness"] = f.smoothness
     selection = None
     if f.select:
-        from ..ident.select import select_hyperparameters
+        from ..ident.select import default_criterion, select_hyperparameters
 
-        crit = "simulation" if (d.time and d.position and "acceleration" in f.linear) else "equation"
+        crit = default_criterion(d.time, d.position, f.linear)
         sel_kw = {k: v for k, v in common.items() if k not in ("exclude_below", "exclude_transitions",
                                                                 "stick_velocity", "random_state",
                                                                 "learning_rate_fraction")}
