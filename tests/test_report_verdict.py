@@ -274,3 +274,24 @@ def test_identification_only_recipe_on_emps_builds_without_checks(tmp_path: Path
     assert (rc == 0) == all(c["passed"] for c in d["checks"])
     html = (tmp_path / "emps_ident.html").read_text(encoding="utf-8")
     assert "identification-only recipe" in html and "skipped" in html
+
+
+def test_checks_the_log_cannot_support_are_skipped_not_failed() -> None:
+    """Too few samples after decimation (whiteness, independence) or in the low-speed window:
+    a skipped row saying why (counted as passed), not a NaN that fails the verdict; with
+    enough samples the same checks can still fail."""
+    from fsnn_toolbox.report.verdict import independence_row, low_speed_row, whiteness_row
+
+    rng = np.random.default_rng(0)
+    short = rng.standard_normal(40)
+    kw = dict(decimation=4, lags=25, max_fraction=0.2, what="residuals")
+    for row in (whiteness_row(short, **kw), independence_row(short, short, input_name="v", **kw),
+                low_speed_row(short[:9], velocity_limit=0.1, stick_velocity=0.01, limit=1.0, unit="N m",
+                              against="the true friction", velocity_name="v")):
+        assert row.skipped and row.passed and "fewer than" in row.detail, row
+    slow = np.cumsum(rng.standard_normal(4000))            # a random walk: far from white
+    assert not whiteness_row(slow, **kw).passed
+    assert not independence_row(slow, slow, input_name="v", **kw).passed
+    bad = low_speed_row(np.full(10, 2.0), velocity_limit=0.1, stick_velocity=0.01, limit=1.0, unit="N m",
+                        against="the true friction", velocity_name="v")
+    assert not bad.skipped and not bad.passed and bad.value == pytest.approx(2.0)

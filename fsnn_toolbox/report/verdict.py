@@ -131,9 +131,9 @@ def whiteness_row(residual: np.ndarray, *, decimation: int, lags: int, max_fract
 
     e = _decimated(residual, decimation)
     if e.size < lags + 3:
-        return _row(section, "residual_whiteness", math.nan, max_fraction, "", "<=",
-                    f"{what}: {e.size} samples after decimation by {decimation}, fewer than the "
-                    f"{lags + 3} the test needs")
+        return skipped_row(section, "residual_whiteness", max_fraction, "", "<=",
+                           f"{what}: {e.size} samples after decimation by {decimation}, fewer than "
+                           f"the {lags + 3} the test needs")
     r = resid(e, max_lag=lags)
     m = r.lags.shape[0] - 1
     return _row(section, "residual_whiteness", r.acf_outside / m, max_fraction, "", "<=",
@@ -168,8 +168,9 @@ def independence_row(residual: np.ndarray, inp: np.ndarray, *, decimation: int, 
     e, u = _decimated(residual, decimation), _decimated(inp, decimation)
     name = "residual_input_independence"
     if e.size < lags + 3:
-        return _row(section, name, math.nan, max_fraction, "", "<=",
-                    f"{what}: {e.size} samples after decimation by {decimation}, too few")
+        return skipped_row(section, name, max_fraction, "", "<=",
+                           f"{what}: {e.size} samples after decimation by {decimation}, fewer than "
+                           f"the {lags + 3} the test needs")
     r = resid(e, u, max_lag=lags, input_name=input_name)
     assert r.ccf is not None
     past = r.xlags >= 0
@@ -241,12 +242,15 @@ def low_speed_row(error: np.ndarray, *, velocity_limit: float, stick_velocity: f
     VerdictRow
     """
     n = int(error.size)
-    rms = float(np.sqrt(np.mean(np.square(error)))) if n else math.nan
-    peak = float(np.max(np.abs(error))) if n else math.nan
-    return _row(section, "low_speed_error", rms if n >= 10 else math.nan, limit, unit, "<=",
+    window = f"{stick_velocity:.4g} <= |{velocity_name}| < {velocity_limit:.4g}"
+    if n < 10:
+        return skipped_row(section, "low_speed_error", limit, unit, "<=",
+                           f"{n} samples with {window}, fewer than the 10 an RMS needs")
+    rms = float(np.sqrt(np.mean(np.square(error))))
+    peak = float(np.max(np.abs(error)))
+    return _row(section, "low_speed_error", rms, limit, unit, "<=",
                 f"RMS of the model's friction minus {against} on the {n} samples with "
-                f"{stick_velocity:.4g} <= |{velocity_name}| < {velocity_limit:.4g} (largest "
-                f"{peak:.3g}{' ' + unit if unit else ''})" + ("" if n >= 10 else "; fewer than 10 samples"))
+                f"{window} (largest {peak:.3g}{' ' + unit if unit else ''})")
 
 
 def simulation_fit_row(fit_percent: float, limit: float, what: str,
