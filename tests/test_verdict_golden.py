@@ -19,6 +19,7 @@ import pytest
 
 from fsnn_toolbox.data import find_transitions, static_band_from_events, stick_events
 from fsnn_toolbox.data.transitions import near_transitions
+from fsnn_toolbox.errors import ConfigError
 from fsnn_toolbox.model.metrics import fit_metrics
 from fsnn_toolbox.model.workflow import fit_dataset, load_fit_data
 from fsnn_toolbox.report.verdict import (
@@ -72,7 +73,7 @@ def log(request, tmp_path_factory) -> dict[str, Any]:  # noqa: ANN001
     return {
         "name": request.param, "params": p, "csv": csv, "ds": ds, "sel": sel,
         "stick": tr.stick_velocity,
-        "true": {"y_hat": J * a + B * v + np.asarray(true_curve(v)), "J": J,
+        "true": {"y_hat": J * a + B * v + np.asarray(true_curve(v)),
                  "curve": lambda x: np.asarray(true_curve(x)) + B * np.asarray(x),
                  "band": (-fr["fs"] * p["normal_force"], fr["fs"] * p["normal_force"])},
         "poor": {"y_hat": poor.model.predict(X), "J": float(poor.model.linear_coef_[0]),
@@ -129,9 +130,13 @@ def test_low_speed_error_passes_the_true_model_and_fails_the_poor_fit(log) -> No
     assert not rows["poor"].passed, rows["poor"].detail
 
 
-def test_inertia_passes_the_true_model_and_fails_the_poor_fit(log) -> None:  # noqa: ANN001
+def test_inertia_passes_a_good_fit_and_fails_the_poor_fit(log) -> None:  # noqa: ANN001
+    """The inertia a good fit (5 harmonics, Stribeck jump, transitions out) estimates is within
+    the recipe's 2 % of the generator's; the poor fit's is not."""
     J = log["params"]["inertia_kg_m2"]
-    assert abs(log["true"]["J"] / J - 1) <= 0.02
+    good = fit_dataset(log["ds"], **KW, exclude_transitions=WINDOW, n_harmonics=5, form="tensor",
+                       jump=["velocity"], jump_kind="stribeck")
+    assert abs(float(good.model.linear_coef_[0]) / J - 1) <= 0.02
     assert abs(log["poor"]["J"] / J - 1) > 0.02     # the acceleration term absorbs the friction
 
 
@@ -158,7 +163,8 @@ def test_simulation_fit_passes_the_true_wheel_and_fails_the_poor_fit(log, tmp_pa
         sc = scenario_from_dict({**base, "name": "poor", "plant": {"model": str(mf)}},
                                 source=str(tmp_path / "p.toml"))
         fit_poor, what = replay_fit(sc)
-    except Exception as exc:  # noqa: BLE001 - a plant that cannot be built is a failed simulation
+    except ConfigError as exc:  # a plant that cannot be built (the poor fit's inertia is < 0)
+        assert "must be finite and > 0" in str(exc)
         fit_poor, what = math.nan, str(exc)
     bad = simulation_fit_row(fit_poor, 90.0, what)
     assert not bad.passed, bad.detail
