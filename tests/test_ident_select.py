@@ -30,14 +30,17 @@ def test_parse_select():
 def test_selection_never_reads_the_held_back_part(axis_log, tmp_path):
     cand = {"harmonics": [2, 3, 5], "ridge": [0.0, 1.0]}
     a = select_hyperparameters(axis_log, cand, criterion="simulation", n_folds=4, **FIT)
-    # the same log with the force of its held-back last 20 % replaced by nonsense gives the same
-    # choice (the position is left alone: the derivative filter is zero-phase, so it reaches a
-    # few samples across the split either way)
+    # the same log with the force of every row after the estimation part's last time (the 80 %
+    # boundary of the loaded rows) replaced by nonsense gives the same choice (the position is
+    # left alone: the derivative filter is zero-phase, so it reaches a few samples across the
+    # split either way)
     lines = axis_log.read_text().splitlines()
-    n = len(lines) - 1
-    keep = lines[: 1 + int(0.82 * n)]
+    t_end = a.estimation_span[1]
+    held = [k for k, ln in enumerate(lines[1:], 1) if float(ln.split(",")[0]) > t_end]
+    assert held and held == list(range(held[0], len(lines)))
+    keep = lines[: held[0]]
     rng = np.random.default_rng(0)
-    rest = [",".join(ln.split(",")[:2]) + f",{100 * rng.normal():.6f}" for ln in lines[1 + int(0.82 * n):]]
+    rest = [",".join(ln.split(",")[:2]) + f",{100 * rng.normal():.6f}" for ln in lines[held[0]:]]
     other = tmp_path / "scrambled.csv"
     other.write_text("\n".join(keep + rest) + "\n")
     b = select_hyperparameters(other, cand, criterion="simulation", n_folds=4, **FIT)
@@ -97,4 +100,6 @@ def test_shaped_simulation_criterion_keeps_the_shape(axis_log):
     assert c.violation(oe.fit.model.weights_) < 1e-6
     assert not np.array_equal(oe.fit.model.weights_, ls.fit.model.weights_)  # it did refine
     info = oe.models[0].oe
-    assert info.cost_end <= info.cost_start
+    # the least-squares start is not the simulation optimum: the refinement must lower the
+    # criterion, not merely keep it (measured 5.83e-5 -> 1.30e-5, a factor 4.5)
+    assert info.cost_end < 0.5 * info.cost_start

@@ -265,7 +265,8 @@ def test_identification_only_recipe_on_emps_builds_without_checks(tmp_path: Path
     assert "\n[checks]" not in recipe.read_text(encoding="utf-8")
     rc = main(["report", str(recipe), "--out", str(tmp_path), "--format", "html", "--quiet", "--json"])
     d = json.loads(capsys.readouterr().out)
-    assert rc in (0, 3) and (tmp_path / "emps_ident.html").is_file()
+    # measured: FAIL 6 of 7, residual_whiteness 0.28 against 0.2 (exit 3, the report written)
+    assert rc == 3 and (tmp_path / "emps_ident.html").is_file()
     assert {c["section"] for c in d["checks"]} == {"identification"}
     rows = {c["name"]: c for c in d["checks"]}
     assert rows["inertia"]["skipped"] and "no [checks].inertia" in rows["inertia"]["detail"]

@@ -203,8 +203,8 @@ edge_slope=None, edge_fraction=0.1, symmetry='odd', bias=False, grid=1001)
             if not tok:
                 continue
             if "=" in tok:
-                k, v = (s.strip() for s in tok.split("=", 1))
-                v = raw.split("=", 1)[1].strip()
+                k = tok.split("=", 1)[0].strip()
+                v = raw.split("=", 1)[1].strip()  # the raw value: "-" is a sign, not a separator
                 if k in ints:
                     try:
                         kw[k] = int(v)

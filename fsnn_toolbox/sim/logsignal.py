@@ -51,6 +51,8 @@ LOG_KEYS = ("file", "time", "column", "gain", "offset", "velocity", "acceleratio
 INTERPOLATIONS = ("linear", "zoh")
 #: share of the step within which a time stamp (or a run time) belongs to a grid point
 GRID_TOLERANCE = 0.01
+
+
 @dataclass(frozen=True)
 class LogGrid:
     """Where a log's samples sit on the uniform grid ``k dt`` from its first stamp.
