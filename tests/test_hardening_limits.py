@@ -98,3 +98,22 @@ def test_bad_limit_variable_is_one_line_exit_2(monkeypatch, capsys, var):
         assert main(["simulate", "paper_n2", "--quiet"]) == 2  # no first-run compile notice
         err = capsys.readouterr().err
         assert var in err and "abc" in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_bad_sweep_and_memory_limits_are_parameter_errors(monkeypatch, tmp_path, capsys):
+    from pathlib import Path
+
+    from fsnn_toolbox.model.basis import memory_limit_bytes
+
+    monkeypatch.setenv("FSNN_MEMORY_LIMIT", "lots")
+    with pytest.raises(ParameterError, match="FSNN_MEMORY_LIMIT"):
+        memory_limit_bytes()
+    monkeypatch.setenv("FSNN_MEMORY_LIMIT", str(64 << 20))
+    assert memory_limit_bytes() == 64 << 20
+    monkeypatch.delenv("FSNN_MEMORY_LIMIT")
+    monkeypatch.setenv("FSNN_MAX_SWEEP_STEPS", "-1")
+    sweep = Path(__file__).resolve().parents[1] / "reports" / "sweeps" / "quick_grid.toml"
+    assert main(["sweep", str(sweep), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "FSNN_MAX_SWEEP_STEPS" in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists()

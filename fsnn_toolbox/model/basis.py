@@ -114,9 +114,10 @@ def memory_limit_bytes() -> int:
 
     Defaults to half of the machine's physical memory.
     """
-    env = os.environ.get("FSNN_MEMORY_LIMIT")
-    if env:
-        return int(float(env))
+    if (os.environ.get("FSNN_MEMORY_LIMIT") or "").strip():
+        from .._inputs import _limit
+
+        return int(_limit("FSNN_MEMORY_LIMIT", 0))
     try:
         total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX

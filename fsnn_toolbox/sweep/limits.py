@@ -8,7 +8,6 @@ chunk, at most :data:`MAX_SWEEP_STEPS` (``FSNN_MAX_SWEEP_STEPS``).
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 __all__ = ["MAX_SWEEP_STEPS", "check_sweep_size"]
@@ -46,7 +45,9 @@ def check_sweep_size(spec: Any, *, allow_long: bool = False) -> None:
         raise ResourceLimitError(f"{spec.source}: {exc} (or pass --allow-long to fsnn sweep)") from None
     mean_steps = sum(sc.time.n_steps for sc in runs) / n
     total = mean_steps * spec.n_runs
-    limit = float(os.environ.get("FSNN_MAX_SWEEP_STEPS", MAX_SWEEP_STEPS))
+    from .._inputs import _limit
+
+    limit = _limit("FSNN_MAX_SWEEP_STEPS", MAX_SWEEP_STEPS)
     if total > limit:
         raise ResourceLimitError(
             f"{spec.source}: {spec.n_runs} runs of about {mean_steps:.0f} steps are {total:.3g} steps "
