@@ -831,7 +831,7 @@ def solve_shaped_lstsq(X: np.ndarray, y: np.ndarray, G: np.ndarray | ShapeConstr
     --------
     >>> X = np.c_[np.ones(4), np.arange(4.0)]
     >>> w, info = solve_shaped_lstsq(X, np.array([0.0, -1, -2, -3]), np.array([[0.0, 1.0]]), np.zeros(1))
-    >>> np.round(w, 6).tolist(), info.active
+    >>> (np.round(w, 6) + 0.0).tolist(), info.active  # + 0.0: a solver may return -0.0
     ([-1.5, 0.0], {'inequality': 1})
     """
     X = np.asarray(X, dtype=float)
