@@ -272,3 +272,22 @@ def test_hunting_reads_its_model_from_a_stream_and_prints_progress(tmp_path):
                            timeout=600, env=env)
     assert r.returncode == 0, r.stderr
     assert "fitted model" in r.stdout and "fsnn hunting hunting_lugre_pid: simulating 20 s" in r.stderr
+
+
+def test_fit_and_compare_say_their_phase_with_fsnn_progress(tmp_path):
+    log = tmp_path / "log.csv"
+    log.write_text("t,q,tau\n" + "\n".join(f"{i * 0.01:.2f},{np.sin(i * 0.1):.4f},{np.cos(i * 0.1):.4f}"
+                                           for i in range(200)) + "\n")
+    env = dict(os.environ, PYTHONPATH=ROOT, FSNN_PROGRESS="1")
+    run = [sys.executable, "-m", "fsnn_toolbox.cli"]
+    m = str(tmp_path / "m.json")
+    r = subprocess.run(run + ["fit", str(log), "--target", "tau", "--input", "q", "--harmonics", "2", "-o", m],
+                       capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0 and "fsnn fit: fitting" in r.stderr, r.stderr
+    r = subprocess.run(run + ["compare", m, str(log), "--mode", "prediction"], capture_output=True, text=True,
+                       timeout=300, env=env)
+    assert r.returncode == 0 and "fsnn compare: prediction of" in r.stderr, r.stderr
+    env["FSNN_PROGRESS"] = "0"
+    r = subprocess.run(run + ["compare", m, str(log), "--mode", "prediction"], capture_output=True, text=True,
+                       timeout=300, env=env)
+    assert r.returncode == 0 and "fsnn compare:" not in r.stderr

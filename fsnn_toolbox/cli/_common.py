@@ -16,7 +16,7 @@ from typing import Any
 from .._json import dumps, to_jsonable
 
 __all__ = ["scenario_arg", "check_scenario_exists", "run_command", "emit", "to_jsonable", "progress", "compile_notice", "input_path", "one_line", "int_in",
-           "finite_float", "scenario_files"]
+           "finite_float", "scenario_files", "phase"]
 
 
 def emit(args: argparse.Namespace, payload: dict[str, Any], human: str | Callable[[], str]) -> None:
@@ -124,6 +124,17 @@ def scenario_files(sc: Any) -> list[tuple[str, str]]:
     if im:
         out.append(("controller.initial_model", str(im)))
     return out
+
+
+def phase(message: str) -> None:
+    """A progress line for a command without a progress bar, asked for by ``FSNN_PROGRESS=1``
+    (a phase starts: "refining by simulation error..."); nothing otherwise or with --quiet."""
+    import os
+
+    if os.environ.get("FSNN_PROGRESS") == "1":
+        from .._progress import say
+
+        say(message)
 
 
 #: warnings of the running command, printed when it succeeds (an error line replaces them)

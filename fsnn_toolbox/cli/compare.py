@@ -106,6 +106,9 @@ def run(args: argparse.Namespace) -> int:
         emit(args, payload, human)
         return 0
     args.data = args.data[0]
+    from ._common import phase
+
+    phase(f"fsnn compare: {args.mode} of {args.model} on {args.data}")
     res = compare_log(args.model, args.data, mode=args.mode, drive=args.drive, time=args.time,
                       position=args.position, skip=args.skip, substeps=args.substeps)
     if args.plot:

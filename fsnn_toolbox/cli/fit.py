@@ -372,6 +372,11 @@ def run(args: argparse.Namespace) -> int:
             shape_kw["period_fraction"] = selected.best["period_fraction"]
         if "smoothness" in selected.best:
             shape_kw["smoothness"] = selected.best["smoothness"]
+    from ._common import phase
+
+    phase(f"fsnn fit: fitting {args.data} by {args.criterion} error"
+          + (" (least squares, then simulation-error refinement: up to "
+             f"{args.oe_max_nfev} evaluations per model)" if args.criterion == "simulation" else ""))
     res = identify_log(
         args.data,
         criterion=args.criterion,
