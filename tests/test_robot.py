@@ -472,3 +472,119 @@ def test_cli_compare_payload_per_log(linear_arm: tuple[Path, object], tmp_path: 
     assert [r["payload_mass"] for r in runs] == [0.0, 0.7] and max(runs[1]["rel_err_percent"]) < 4.5
     rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--payload", "1,2")
     assert rc == 2 and "2 masses for 1 logs" in err
+
+
+def _refused(capsys: pytest.CaptureFixture[str], match: str, *argv: str) -> None:
+    rc, out, err = _cli(capsys, *argv)
+    assert rc == 2, err
+    assert out == "" and err.count("\n") == 1 and "Traceback" not in err
+    assert match in err, err
+
+
+def test_robot_fit_never_overwrites_its_inputs(linear_arm: tuple[Path, object], tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    """-o naming a run log or the URDF of the spec is refused before anything is fitted."""
+    d, _ = linear_arm
+    run = tmp_path / "a.csv"
+    run.write_bytes((d / "a.csv").read_bytes())
+    urdf = tmp_path / "two.urdf"
+    urdf.write_bytes(URDF.read_bytes())
+    spec = _spec(tmp_path, [("a.csv", 0.0)], urdf=str(urdf), extra="[friction]\nn_harmonics = 2\nridge = 1e-6")
+    before = run.read_bytes(), urdf.read_bytes()
+    _refused(capsys, "is the input run.0.file", "robot", "fit", str(spec), "-o", str(run))
+    _refused(capsys, "is the input robot.urdf", "robot", "fit", str(spec), "-o", str(urdf))
+    _refused(capsys, "is the input SPEC.toml", "robot", "fit", str(spec), "-o", str(spec))
+    assert (run.read_bytes(), urdf.read_bytes()) == before
+
+
+def test_robot_compare_and_export_never_overwrite_their_inputs(linear_arm: tuple[Path, object], tmp_path: Path,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+    d, model = linear_arm
+    m = tmp_path / "m.json"
+    model.save(m)  # type: ignore[attr-defined]
+    log = tmp_path / "c.csv"
+    log.write_bytes((d / "c.csv").read_bytes())
+    before = m.read_bytes(), log.read_bytes()
+    _refused(capsys, "is the input MODEL.json", "robot", "compare", str(m), str(log), "-o", str(m))
+    _refused(capsys, "is the input LOG", "robot", "compare", str(m), str(log), "-o", str(log))
+    _refused(capsys, "is the input LOG", "robot", "compare", str(m), str(log), "--plot", str(tmp_path / "c.csv"))
+    # export: --out "" and an output that is the model file itself
+    _refused(capsys, "--out: an empty folder name", "robot", "export", str(m), "--joint", "j1", "--out", "")
+    same = tmp_path / "j1_friction.c"
+    same.write_bytes(m.read_bytes())
+    _refused(capsys, "is the input MODEL.json", "robot", "export", str(same), "--joint", "j1",
+             "--out", str(tmp_path))
+    assert (m.read_bytes(), log.read_bytes(), same.read_bytes()) == (*before, before[0])
+
+
+def test_robot_report_never_overwrites_its_inputs(linear_arm: tuple[Path, object], tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str],
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """The robot report's outputs are checked before the fit: --out "" is refused (it wrote
+    into the current folder), and NAME.html equal to a validation log is refused."""
+    d, _ = linear_arm
+    out = tmp_path / "o"
+    out.mkdir()
+    val = out / "two_robot.html"
+    val.write_bytes((d / "c.csv").read_bytes())
+    spec = _spec(tmp_path, [(str(d / "a.csv"), 0.0)], extra="[friction]\nn_harmonics = 2\nridge = 1e-6")
+    (tmp_path / "r.toml").write_text(f'[report]\nname = "two_robot"\n[robot]\nspec = "{spec}"\n'
+                                     f'[[robot.validation]]\nfile = "{val}"\n')
+    cwd = tmp_path / "cwd"
+    cwd.mkdir()
+    monkeypatch.chdir(cwd)
+    _refused(capsys, "--out: an empty folder name", "report", str(tmp_path / "r.toml"), "--out", "",
+             "--format", "html")
+    assert list(cwd.iterdir()) == []
+    before = val.read_bytes()
+    _refused(capsys, "is the input robot.validation.0.file", "report", str(tmp_path / "r.toml"), "--out", str(out),
+             "--format", "html")
+    assert val.read_bytes() == before
+
+
+def test_friction_model_key_is_refused(linear_arm: tuple[Path, object], tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    """[friction] model chose nothing (both models are always fitted): a spec with it is refused."""
+    d, _ = linear_arm
+    spec = _spec(tmp_path, [(str(d / "a.csv"), 0.0)], extra='[friction]\nmodel = "fsnn"\nn_harmonics = 2')
+    _bad(capsys, spec, tmp_path, "friction.model")
+
+
+def test_compare_window_needs_simulate(linear_arm: tuple[Path, object], tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    d, model = linear_arm
+    model.save(tmp_path / "m.json")  # type: ignore[attr-defined]
+    _refused(capsys, "--window", "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--window", "0.3")
+
+
+def test_simulated_windows_span_the_window(linear_arm: tuple[Path, object]) -> None:
+    """A window of S seconds holds round(S fs) + 1 samples: it spans S, the duration reported."""
+    from fsnn_toolbox.robot.simulate import simulate_windows
+
+    d, model = linear_arm
+    log = model.read_log(d / "c.csv")  # type: ignore[attr-defined]
+    sim = simulate_windows(model, log, 2, 0.3)
+    n = int(round(0.3 * log.fs)) + 1
+    assert sim["starts"] == [0, log.n_samples - n]
+    assert sim["window_s"] == pytest.approx((n - 1) / log.fs) and sim["window_s"] == pytest.approx(0.3, abs=0.5 / log.fs)
+
+
+def test_study_report_guards_replay_and_validation_logs(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A study recipe's [verdict].replay and [fit].validation_logs are inputs the report may not overwrite."""
+    reports = Path(__file__).parent.parent / "reports"
+    text = (reports / "brake_wheel.toml").read_text(encoding="utf-8")
+    text = text.replace('"../datasets/', f'"{reports.parent / "datasets"}/').replace('"scenarios/', f'"{reports}/scenarios/')
+    out = tmp_path / "o"
+    out.mkdir()
+    victim = out / "brake_wheel.html"
+    victim.write_bytes((reports / "scenarios" / "brake_wheel_replay_fsnn.toml").read_bytes())
+    before = victim.read_bytes()
+    rec = tmp_path / "r.toml"
+    for key, recipe in (("[verdict].replay", text.replace(f'replay = "{reports}/scenarios/brake_wheel_replay_fsnn.toml"',
+                                                         f'replay = "{victim}"', 1)),
+                        ("[fit].validation_logs", text.replace("[fit]\n", f'[fit]\nvalidation_logs = ["{victim}"]\n', 1))):
+        rec.write_text(recipe, encoding="utf-8")
+        rc, out_, err = _cli(capsys, "report", str(rec), "--out", str(out), "--format", "html")
+        last = err.splitlines()[-1]  # a cold numba cache adds a "compiling kernels" notice before it
+        assert rc == 2 and out_ == "" and f"is the input {key}" in last and "Traceback" not in err, err
+    assert victim.read_bytes() == before

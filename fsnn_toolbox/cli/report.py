@@ -77,7 +77,9 @@ def run(args: argparse.Namespace) -> int:
     out_dir = Path(args.out) if args.out is not None else default_out_dir(args.recipe)
     ins: list[tuple[str, object]] = [("RECIPE.toml", args.recipe), ("[data].path", rec.data.path)]
     ins += [("[hunting].model", getattr(rec, "hunting_model", None)),
-            ("[robustness].sweep", getattr(rec, "robustness_sweep", None))]
+            ("[robustness].sweep", getattr(rec, "robustness_sweep", None)),
+            ("[verdict].replay", getattr(rec.verdict, "replay", None))]
+    ins += [("[fit].validation_logs", p) for p in getattr(rec.fit, "validation_logs", None) or []]
     for key in ("machine_replay", "machine_twin"):
         ins += [(f"[machine].{key.split('_')[1]}", p) for _label, p in getattr(rec, key, None) or []]
     guard_outputs([("--out", out_dir / f"{rec.name}.{ext}") for ext in ("html", "pdf")],
@@ -118,21 +120,29 @@ def run(args: argparse.Namespace) -> int:
 def _robot_recipe(path: str) -> dict | None:
     """The parsed recipe when it is a robot recipe (a ``[robot]`` table), else None."""
     import tomllib
+    from pathlib import Path
 
     from .._parse import loads_toml
     from ..report.robotreport import is_robot_recipe
 
     try:
-        doc = loads_toml(open(path, encoding="utf-8").read())
+        doc = loads_toml(Path(path).read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError):
         return None  # the study recipe's loader reports it
     return doc if is_robot_recipe(doc) else None
 
 
 def _robot_report(args: argparse.Namespace, doc: dict, formats: list[str], say) -> int:  # noqa: ANN001
-    from ..report.robotreport import build_robot_report
+    from ..report.robotreport import build_robot_report, robot_report_files
     from ._common import emit
+    from ._guard import guard_outputs
 
+    if args.out is not None and not str(args.out).strip():
+        from ..errors import OutputError
+
+        raise OutputError("--out: an empty folder name")
+    outputs, inputs = robot_report_files(args.recipe, doc, out_dir=args.out)
+    guard_outputs(outputs, inputs, folder=("--out", outputs[0][1].parent))
     out = build_robot_report(args.recipe, doc, out_dir=args.out, formats=formats, progress=say)
     payload = out.to_dict()
 

@@ -37,7 +37,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     c.add_argument("--simulate", type=int, default=0, metavar="N",
                    help="also simulate N short windows per log from the logged state, driven by the logged "
                         "torque (forward dynamics; Pinocchio's aba for a physically consistent model)")
-    c.add_argument("--window", type=finite_float, default=0.5, metavar="S", help="window length, s (default 0.5)")
+    c.add_argument("--window", type=finite_float, default=None, metavar="S",
+                   help="window length with --simulate, s (default 0.5)")
     c.add_argument("-o", "--output", metavar="PRED.csv", help="CSV of the logged and predicted torques")
     c.add_argument("--plot", metavar="FIG.svg", help="per-joint torque curves of the first log (.svg/.png/.pdf)")
     c.add_argument("--json", action="store_true", help="print one JSON object on stdout")
@@ -61,10 +62,12 @@ def _fit(args: argparse.Namespace) -> int:
     from ..robot import fit_robot, load_robot_spec
     from ._guard import guard_outputs
 
-    guard_outputs([("-o", args.output)], [("SPEC.toml", args.spec)])
+    spec = load_robot_spec(args.spec)
+    # every file the fit reads: the spec, its URDF and each run's log
+    guard_outputs([("-o", args.output)], [("SPEC.toml", args.spec), ("robot.urdf", spec.urdf),
+                                          *((f"run.{i}.file", r.path) for i, r in enumerate(spec.runs))])
     from .._progress import say
 
-    spec = load_robot_spec(args.spec)
     model = fit_robot(spec, progress=lambda m: say(f"fsnn robot fit: {m}"))
     model.save(args.output)
     joints = list(model.joint_names)
@@ -103,6 +106,11 @@ def _compare(args: argparse.Namespace) -> int:
         from ..errors import ParameterError
 
         raise ParameterError(f"--plot {args.plot!r}: the figure must be .svg, .png or .pdf")
+    if args.window is not None and not args.simulate:
+        from ..errors import ParameterError
+
+        raise ParameterError("--window sets the length of the --simulate windows; give --simulate N with it")
+    window = 0.5 if args.window is None else args.window
     masses = _payloads(args.payload, len(args.logs))
     model = load_robot_model(args.model)
     preds = [model.predict(model.read_log(p, payload_mass=m)) for p, m in zip(args.logs, masses)]
@@ -111,18 +119,18 @@ def _compare(args: argparse.Namespace) -> int:
         from ..errors import ParameterError
         from ..robot.simulate import simulate_windows
 
-        if args.simulate < 0 or not args.window > 0:
+        if args.simulate < 0 or not window > 0:
             raise ParameterError("--simulate must be >= 0 windows and --window > 0 s")
         for p in preds:
             # windows that fit in the log: a bound before anything is allocated
             span = float(p.log.t[-1] - p.log.t[0])
-            if args.window > span:
-                raise ParameterError(f"--window {args.window:g} s is longer than {p.log.label} ({span:g} s)")
+            if window > span:
+                raise ParameterError(f"--window {window:g} s is longer than {p.log.label} ({span:g} s)")
             if args.simulate > p.log.t.size:
                 raise ParameterError(f"--simulate {args.simulate} windows: more than the {p.log.t.size} samples "
                                      f"of {p.log.label}")
         for r, p in zip(runs, preds):
-            r["simulation"] = simulate_windows(model, p.log, args.simulate, args.window)
+            r["simulation"] = simulate_windows(model, p.log, args.simulate, window)
     if args.output:
         import pandas as pd
 
@@ -204,12 +212,17 @@ def _pooled(preds: list[Any]) -> Any:
 def _export(args: argparse.Namespace) -> int:
     from ..export import export_c
     from ..robot import load_robot_model
+    from ._guard import guard_outputs
 
     model = load_robot_model(args.model)
     joint: int | str = int(args.joint) if args.joint.isdigit() else args.joint
-    est = model.joint_compensator(joint)
     jname = model.joint_names[joint] if isinstance(joint, int) and joint < len(model.joint_names) else str(joint)
-    res = export_c(est, args.out, name=args.name or f"{jname}_friction", float32=args.float32)
+    prefix = args.name or f"{jname}_friction"
+    out_dir = Path(args.out)
+    guard_outputs([("--out", out_dir / f"{prefix}.h"), ("--out", out_dir / f"{prefix}.c")],
+                  [("MODEL.json", args.model)], folder=("--out", args.out))
+    est = model.joint_compensator(joint)
+    res = export_c(est, args.out, name=prefix, float32=args.float32)
     payload = {"joint": jname, "header": str(res.header), "source": str(res.source),
                "functions": list(res.functions)}
     inputs = "x = {v, v} (the joint velocity twice, rad/s)" if res.n_linear else "x = {v} (rad/s)"

@@ -103,7 +103,14 @@ def friction_figure(model: Any, logs: Any) -> Any:
 
 
 def save_figure(fig: Any, path: str | os.PathLike[str]) -> None:
-    """Write a figure atomically (format from the suffix) and close it."""
+    """Write a figure atomically (format from the suffix) and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : path-like
+        ``.svg``, ``.png`` or ``.pdf`` (the suffix names the format).
+    """
     from .._files import atomic_write
 
     fmt = os.fspath(path).rsplit(".", 1)[-1].lower()

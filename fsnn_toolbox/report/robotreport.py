@@ -37,9 +37,10 @@ import numpy as np
 from pydantic import Field
 
 from .._config import Dialect, Table, validate
-from ..errors import ConfigError
+from ..errors import ConfigError, SimulationError
 
-__all__ = ["RobotRecipeFile", "RobotCheckRow", "RobotReport", "is_robot_recipe", "build_robot_report"]
+__all__ = ["RobotRecipeFile", "RobotCheckRow", "RobotReport", "is_robot_recipe", "build_robot_report",
+           "robot_report_files"]
 
 
 class _Report(Table):
@@ -158,9 +159,7 @@ def _checks(model: Any, preds: list[Any], logs_fit: list[Any], ck: _Checks) -> l
         sim = simulate_window(model, p0.log, start, n, kind="fsnn", substeps=5)
         rms = sim["rms_rad"]
         why = ""
-    except Exception as exc:  # a non-physical mass matrix is a failed check, not a crash
-        if type(exc).__name__ != "SimulationError":
-            raise
+    except SimulationError as exc:  # a non-physical mass matrix is a failed check, not a crash
         rms, why = [math.nan] * len(names), f" ({exc})"
     for j, jn in enumerate(names):
         rows.append(RobotCheckRow(jn, "simulated position drift", float(rms[j]), ck.max_simulation_rms, "<=", "rad",
@@ -168,6 +167,63 @@ def _checks(model: Any, preds: list[Any], logs_fit: list[Any], ck: _Checks) -> l
                                   f"logged torque{why}"))
     return rows
 
+
+
+def _resolve(recipe: str | os.PathLike[str], doc: dict[str, Any]) -> tuple[Any, Path, list[tuple[Path, float]], str]:
+    """The validated recipe, its spec file, validation runs ``(path, payload)`` and report name."""
+    src = str(recipe)
+    base = Path(recipe).parent
+    rf = validate(RobotRecipeFile, doc, Dialect(src))
+    spec_path = base / rf.robot.spec
+    if not spec_path.is_file():
+        raise ConfigError(f"{src}: robot.spec {rf.robot.spec!r}: no such file ({spec_path})")
+    vals = []
+    for i, v in enumerate(rf.robot.validation):
+        p = base / v.file
+        if not p.is_file():
+            raise ConfigError(f"{src}: robot.validation.{i}.file {v.file!r}: no such file ({p})")
+        vals.append((p, v.payload_mass))
+    name = (rf.report.name if rf.report and rf.report.name else Path(recipe).stem)
+    return rf, spec_path, vals, name
+
+
+def robot_report_files(recipe: str | os.PathLike[str], doc: dict[str, Any], *,
+                       out_dir: str | os.PathLike[str] | None) -> tuple[list[tuple[str, Path]], list[tuple[str, Path]]]:
+    """The files a robot report reads and writes, before anything is fitted (for an output check).
+
+    Parameters
+    ----------
+    recipe : path-like
+        The recipe file.
+    doc : dict
+        The parsed recipe.
+    out_dir : path-like, optional
+        Output folder (default ``out/`` beside the recipe).
+
+    Returns
+    -------
+    outputs : list of (label, Path)
+        ``NAME.html`` and ``NAME.pdf`` in the output folder, labelled ``--out``.
+    inputs : list of (label, Path)
+        The recipe, the robot spec, its URDF and fit runs, and the validation runs.
+
+    Raises
+    ------
+    ConfigError
+        A bad recipe or spec, or a missing file (naming the key).
+    """
+    from ..robot import load_robot_spec
+    from .render import default_out_dir
+
+    _rf, spec_path, vals, name = _resolve(recipe, doc)
+    spec = load_robot_spec(spec_path)
+    out = Path(out_dir) if out_dir is not None else default_out_dir(recipe)
+    outputs = [("--out", out / f"{name}.{ext}") for ext in ("html", "pdf")]
+    inputs: list[tuple[str, Path]] = [("RECIPE.toml", Path(recipe)), ("robot.spec", spec_path),
+                                      ("robot.urdf", spec.urdf)]
+    inputs += [(f"run.{i}.file", r.path) for i, r in enumerate(spec.runs)]
+    inputs += [(f"robot.validation.{i}.file", p) for i, (p, _m) in enumerate(vals)]
+    return outputs, inputs
 
 def build_robot_report(recipe: str | os.PathLike[str], doc: dict[str, Any], *, out_dir: str | os.PathLike[str] | None,
                        formats: list[str], progress: Any = None) -> RobotReport:
@@ -200,19 +256,8 @@ def build_robot_report(recipe: str | os.PathLike[str], doc: dict[str, Any], *, o
     from .robot import _plt, friction_figure, prediction_figure
 
     src = str(recipe)
-    base = Path(recipe).parent
-    rf = validate(RobotRecipeFile, doc, Dialect(src))
+    rf, spec_path, vals, name = _resolve(recipe, doc)
     say = progress or (lambda _m: None)
-    spec_path = base / rf.robot.spec
-    if not spec_path.is_file():
-        raise ConfigError(f"{src}: robot.spec {rf.robot.spec!r}: no such file ({spec_path})")
-    vals = []
-    for i, v in enumerate(rf.robot.validation):
-        p = base / v.file
-        if not p.is_file():
-            raise ConfigError(f"{src}: robot.validation.{i}.file {v.file!r}: no such file ({p})")
-        vals.append((p, v.payload_mass))
-    name = (rf.report.name if rf.report and rf.report.name else Path(recipe).stem)
     title = (rf.report.title if rf.report and rf.report.title else f"{name}: friction of every joint")
     ck = rf.robot.checks or _Checks.model_validate({})
     fmts = [f.strip().lower() for f in formats if f.strip()]

@@ -62,8 +62,10 @@ class JointFriction:
     position_harmonics : int
         Harmonics of the joint angle (0: none).
     viscous : bool
-        A viscous column ``b v`` beside the FSNN basis (left out under shape constraints,
-        which act on the basis: the FSNN alone is then the whole curve).
+        A viscous column ``b v`` beside the FSNN basis.  The fit always includes it, with
+        or without a friction shape: shape constraints act on the whole velocity curve,
+        FSNN neurons and viscous column together (:meth:`curve_basis`).  ``False`` is read
+        from model files that have no viscous column.
     """
 
     kind: str

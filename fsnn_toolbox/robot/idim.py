@@ -44,7 +44,7 @@ from .logs import RobotLog
 from .spec import FrictionSpec
 
 __all__ = ["BaseParameters", "FrictionFit", "base_parameters", "fit_friction_model", "design_matrix",
-           "relative_error", "RunRegressors"]
+           "relative_error", "RunRegressors", "friction_constraints", "make_physical", "data_hash"]
 
 
 @dataclass(frozen=True)
@@ -145,9 +145,26 @@ class RunRegressors:
 
 def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[JointFriction],
                   payloads: Sequence[float] = ()) -> NDArray[np.float64]:
-    """``(n, nj, n_base + sum n_features + 3 len(payloads))``: base columns, each joint's
-    friction block, then the first moment ``m c`` (3 columns) of each identified payload
-    (by its mass; zero on runs with another payload)."""
+    """The IDIM design matrix of one run: base columns, each joint's friction block, then
+    the first moment ``m c`` (3 columns) of each identified payload.
+
+    Parameters
+    ----------
+    rr : RunRegressors
+        The run's rigid-body regressor (and payload regressor).
+    base : BaseParameters
+        Which regressor columns are the base parameters.
+    friction : sequence of JointFriction
+        One per joint (log order): its block of friction features.
+    payloads : sequence of float
+        Masses (kg) of the payloads whose first moment is identified; a block is zero on
+        runs with another payload.
+
+    Returns
+    -------
+    ndarray
+        ``(n, nj, n_base + sum n_features + 3 len(payloads))``: sample, joint, column.
+    """
     log = rr.log
     n, nj = log.q.shape
     blocks = [rr.W[:, :, list(base.index)]]
@@ -162,7 +179,18 @@ def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[Jo
 
 
 def relative_error(tau_hat: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Per joint ``100 ||tau_hat - tau|| / ||tau||`` (percent)."""
+    """Per joint ``100 ||tau_hat - tau|| / ||tau||`` (percent).
+
+    Parameters
+    ----------
+    tau_hat, tau : ndarray
+        ``(n, nj)`` predicted and logged torques.
+
+    Returns
+    -------
+    ndarray
+        ``(nj,)`` percentages; NaN for a joint whose logged torque is all zero.
+    """
     den = np.linalg.norm(tau, axis=0)
     return np.asarray(100.0 * np.linalg.norm(tau_hat - tau, axis=0) / np.where(den > 0, den, np.nan))
 
@@ -328,6 +356,22 @@ def friction_constraints(friction: Sequence[JointFriction], n_base: int, shape: 
     Each joint's velocity curve (FSNN neurons and the viscous column,
     :meth:`JointFriction.curve_basis`) gets :func:`~fsnn_toolbox.model.shape.shape_constraints`
     of ``shape`` on the basis domain; position terms stay free.
+
+    Parameters
+    ----------
+    friction : sequence of JointFriction
+        One per joint, each with an FSNN basis.
+    n_base : int
+        Base parameters ahead of the friction blocks in ``theta``.
+    shape : str
+        A shape spec (:meth:`fsnn_toolbox.model.shape.ShapeSpec.parse`).
+    n_extra : int
+        Columns after the friction blocks (identified payload moments), left free.
+
+    Returns
+    -------
+    ShapeConstraints
+        ``G theta <= h`` and ``E theta = e`` on the whole ``theta``.
     """
     from ..model.shape import ShapeConstraints, shape_constraints
 
@@ -414,7 +458,17 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
 
 
 def data_hash(logs: Sequence[RobotLog]) -> str:
-    """sha256 of the fit data (time, position, torque of every run)."""
+    """sha256 of the fit data (time, position, torque of every run).
+
+    Parameters
+    ----------
+    logs : sequence of RobotLog
+
+    Returns
+    -------
+    str
+        Hex digest.
+    """
     h = hashlib.sha256()
     for lg in logs:
         for a in (lg.t, lg.q, lg.tau):
@@ -429,6 +483,30 @@ def make_physical(fit: FrictionFit, runs: Sequence[RunRegressors], base: BasePar
     then ``beta`` as their grouping, so prediction is unchanged in form.
 
     The standard deviations stay those of the unconstrained base-parameter fit.
+
+    Parameters
+    ----------
+    fit : FrictionFit
+        The solved (unconstrained) fit: its friction features and joint weights are kept.
+    runs : sequence of RunRegressors
+        The fit runs.
+    base : BaseParameters
+        The base parameters of ``fit``.
+    pi_nominal : ndarray
+        The URDF's standard parameters (the start, and the prior of the consistent fit).
+    filtered : bool
+        Fit the low-passed torque (as the unconstrained fit did).
+
+    Returns
+    -------
+    FrictionFit
+        Same kind, features and standard deviations; ``theta`` from the consistent
+        standard parameters, which it also holds as ``standard``.
+
+    Raises
+    ------
+    SimulationError
+        The constrained solve did not converge.
     """
     from .physical import fit_physical
 

@@ -78,7 +78,24 @@ class RobotLog:
 
 def lowpass(x: NDArray[np.float64], fs: float, cutoff: float, order: int = 4) -> NDArray[np.float64]:
     """Zero-phase Butterworth low-pass along axis 0 (the derivative filter's, without the
-    differences)."""
+    differences).
+
+    Parameters
+    ----------
+    x : ndarray
+        Samples along axis 0 (any trailing shape).
+    fs : float
+        Sampling frequency, Hz.
+    cutoff : float
+        Cut-off frequency, Hz (below ``fs / 2``).
+    order : int
+        Butterworth order (the filter runs forward and backward: twice that in effect).
+
+    Returns
+    -------
+    ndarray
+        Filtered ``x``, same shape, no phase lag.
+    """
     from scipy.signal import butter, sosfiltfilt
 
     sos = butter(order, cutoff, fs=fs, output="sos")

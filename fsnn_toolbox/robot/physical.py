@@ -46,7 +46,19 @@ def params_from_pseudo(J: Any) -> list[Any]:
 
 
 def is_consistent(pi: NDArray[np.float64], *, tol: float = 1e-9) -> bool:
-    """Whether every link of ``pi`` (length ``10 n``) has a positive semi-definite pseudo-inertia."""
+    """Whether every link of ``pi`` (length ``10 n``) has a positive semi-definite pseudo-inertia.
+
+    Parameters
+    ----------
+    pi : ndarray
+        Standard parameters, 10 per link (Pinocchio's ``toDynamicParameters`` order).
+    tol : float
+        Smallest eigenvalue allowed below zero, relative to the link's mass (at least 1).
+
+    Returns
+    -------
+    bool
+    """
     p = np.asarray(pi, dtype=np.float64).reshape(-1, 10)
     return all(np.linalg.eigvalsh(pseudo_inertia(r)).min() >= -tol * max(1.0, abs(r[0])) for r in p)
 

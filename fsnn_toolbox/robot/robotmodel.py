@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .._version import __version__
-from ..errors import ModelFileError
+from ..errors import ConfigError, ModelFileError
 from .arm import Arm
 from .friction import JointFriction
 from .idim import (
@@ -60,7 +60,15 @@ class RobotPrediction:
     joint_names: tuple[str, ...]
 
     def figures(self) -> dict[str, Any]:
-        """Per model: ``rel_err_percent``, ``rms`` (N m) per joint and their means."""
+        """The prediction's scores against the logged torque, per friction model.
+
+        Returns
+        -------
+        dict
+            Per model (``fsnn``, ``linear``): ``rel_err_percent`` (per joint,
+            ``100 ||tau_hat - tau|| / ||tau||``), ``rms`` (per joint, N m) and
+            ``mean_rel_err_percent`` (the mean over the joints).
+        """
         out: dict[str, Any] = {}
         for k, th in self.tau.items():
             rel = relative_error(th, self.log.tau)
@@ -70,7 +78,15 @@ class RobotPrediction:
         return out
 
     def to_dict(self) -> dict[str, Any]:
-        """``joints``, ``n_samples``, ``rel_err_percent``, ``rms`` (FSNN) and ``baseline``."""
+        """JSON-ready scores of the run (what ``fsnn robot compare --json`` prints per log).
+
+        Returns
+        -------
+        dict
+            ``log``, ``joints``, ``n_samples``, ``payload_mass`` (kg), the FSNN's
+            ``rel_err_percent``, ``rms`` and ``mean_rel_err_percent`` (see :meth:`figures`),
+            and ``baseline``: the same figures of the linear friction model.
+        """
         f = self.figures()
         return {"log": self.log.label, "joints": list(self.joint_names), "n_samples": self.log.n_samples,
                 "payload_mass": self.log.payload_mass,
@@ -159,8 +175,9 @@ class RobotModel:
 
     def joint_compensator(self, joint: int | str, kind: str = "fsnn") -> Any:
         """One joint's friction as a fitted :class:`~fsnn_toolbox.model.FSNNRegressor` (inputs: the
-        joint velocity, then the velocity again as the viscous term unless the friction was
-        fitted under a shape), for the C exporter.
+        joint velocity, then the velocity again as the viscous term, which the fit always
+        includes, shaped or not; a model file without a viscous column gives the velocity
+        alone), for the C exporter.
 
         The regressor is fitted on 2001 points of the model's own curve with the same basis, so
         it reproduces the friction to rounding (checked; a mismatch over 1e-9 of the curve's
@@ -231,8 +248,7 @@ class RobotModel:
             "filter_torque": self.filter_torque,
             "base": {"index": list(self.base.index), "names": list(self.base.names),
                      "dependent": list(self.base.dependent), "grouping": self.base.grouping.tolist()},
-            "friction_spec": {"model": self.friction_spec.model,
-                              "n_harmonics": list(self.friction_spec.n_harmonics),
+            "friction_spec": {"n_harmonics": list(self.friction_spec.n_harmonics),
                               "ridge": list(self.friction_spec.ridge), "jump": self.friction_spec.jump,
                               "stribeck_velocity": self.friction_spec.stribeck_velocity,
                               "stick_velocity": self.friction_spec.stick_velocity,
@@ -276,7 +292,7 @@ class RobotModel:
             allnames = [*arm.param_names, *(f"{j}.armature" for j in arm.joint_names)]
             object.__setattr__(base, "_all_names", tuple(allnames))
             fs = d["friction_spec"]
-            fspec = FrictionSpec(model=fs["model"], n_harmonics=tuple(fs["n_harmonics"]),
+            fspec = FrictionSpec(n_harmonics=tuple(fs["n_harmonics"]),
                                  ridge=tuple(fs["ridge"]), jump=fs["jump"],
                                  stribeck_velocity=fs["stribeck_velocity"], stick_velocity=fs["stick_velocity"],
                                  position_harmonics=fs["position_harmonics"], folds=fs["folds"],
@@ -304,9 +320,9 @@ class RobotModel:
                        data_sha256=str(d.get("data_sha256", "")), filter_torque=bool(d.get("filter_torque", True)))
         except ModelFileError:
             raise
+        except ConfigError as exc:  # the stored URDF or layout refused by the arm's checks
+            raise ModelFileError(f"{label}: {exc}") from None
         except (KeyError, TypeError, ValueError, IndexError) as exc:
-            if type(exc).__name__ == "ConfigError":
-                raise ModelFileError(f"{label}: {exc}") from None
             raise ModelFileError(f"{label}: malformed robot model file ({type(exc).__name__}: {exc})") from None
 
 

@@ -115,16 +115,36 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
 def simulate_windows(model: Any, log: RobotLog, n_windows: int, window: float, *, substeps: int = 5) -> dict[str, Any]:
     """``n_windows`` windows of ``window`` seconds, evenly spread over the log, for both models.
 
+    Parameters
+    ----------
+    model : RobotModel
+        The identified arm (both friction models are simulated).
+    log : RobotLog
+        The run: each window starts from its logged state and is driven by its logged torque.
+    n_windows : int
+        Number of windows (one: centred in the log).
+    window : float
+        Window duration, s: ``round(window fs) + 1`` samples (at least 2), which span
+        ``window_s`` = ``(n - 1) / fs`` seconds.
+    substeps : int
+        Integration steps per log sample.
+
     Returns
     -------
     dict
-        ``window_s``, ``starts`` (sample indices), ``method`` and per model (``fsnn``,
-        ``linear``) ``rms_rad``: each joint's position RMS averaged over the windows.
+        ``window_s`` (the duration the windows span, s), ``starts`` (sample indices),
+        ``method`` and per model (``fsnn``, ``linear``) ``rms_rad``: each joint's position
+        RMS averaged over the windows.
+
+    Raises
+    ------
+    SimulationError
+        The identified mass matrix is singular or not positive definite along a window.
     """
-    n = max(2, int(round(window * log.fs)))
+    n = max(2, int(round(window * log.fs)) + 1)
     last = max(log.n_samples - n, 0)
     starts = [int(round(x)) for x in np.linspace(0, last, n_windows)] if n_windows > 1 else [last // 2]
-    out: dict[str, Any] = {"window_s": n / log.fs, "starts": starts}
+    out: dict[str, Any] = {"window_s": (n - 1) / log.fs, "starts": starts}
     for kind in model.fits:
         rms = [simulate_window(model, log, s0, n, kind=kind, substeps=substeps) for s0 in starts]
         out["method"] = rms[0]["method"]

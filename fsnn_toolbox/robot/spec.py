@@ -15,8 +15,8 @@
     velocity = [8, 9, 10, 11, 12, 13]   # read and checked; v and a come from the position filter
     current = [14, 15, 16, 17, 18, 19]  # or torque = [...]
     resample = true                     # or a step in s; jittered stamps -> uniform grid
-    [friction]
-    model = "fsnn"                      # per joint: FSNN of the joint velocity + jump neuron
+    [friction]                          # per joint: FSNN of the joint velocity + jump neuron, and
+                                        # the linear viscous + Coulomb + offset baseline (both fitted)
     n_harmonics = [2, 3, 5, 8]          # candidates: chosen by cross-validation on the runs
     [[run]]
     file = "ur-20_02_12-40sec_12harm.csv"
@@ -45,9 +45,8 @@ from .._parse import loads_toml
 from ..errors import ConfigError
 
 __all__ = ["RobotSpec", "LogLayout", "RunSpec", "FrictionSpec", "RobotFile", "load_robot_spec",
-           "robot_spec_from_dict", "FRICTION_MODELS", "JUMP_KINDS"]
+           "robot_spec_from_dict", "JUMP_KINDS"]
 
-FRICTION_MODELS = ("fsnn", "linear")
 JUMP_KINDS = ("sign", "stribeck", "none")
 
 Column = int | str
@@ -77,7 +76,6 @@ class LogTable(Table):
 
 
 class FrictionTable(Table):
-    model: Annotated[str, OneOf(FRICTION_MODELS), Field(description=f"one of {list(FRICTION_MODELS)}")] = "fsnn"
     n_harmonics: Annotated[int | list[int], Field(description="an int in [1, 30] or a list of candidates")] = \
         [2, 3, 5, 8]
     ridge: Annotated[float | list[float], Field(description="a number >= 0 or a list of candidates")] = \
@@ -105,6 +103,12 @@ class RunTable(Table):
 
 
 class RobotFile(Table):
+    """The schema of a robot spec file (``fsnn schema robot``): the tables of the module docstring.
+
+    Unknown keys are refused; ``[friction]`` and ``[fit]`` are optional (their defaults), and
+    ``[[run]]`` must list at least one log.
+    """
+
     robot: RobotTable
     log: LogTable
     friction: FrictionTable | None = None
@@ -171,9 +175,11 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class FrictionSpec:
-    """Per-joint friction options (see the module docstring); list candidates are CV'd."""
+    """Per-joint friction options (see the module docstring); list candidates are CV'd.
 
-    model: str = "fsnn"
+    Both friction models, the FSNN and the linear baseline, are always fitted with them.
+    """
+
     n_harmonics: tuple[int, ...] = (2, 3, 5, 8)
     ridge: tuple[float, ...] = (1e-8, 1e-6, 1e-4)
     jump: str = "sign"
@@ -229,10 +235,6 @@ class RobotSpec:
     payload: str = "known"
 
 
-class _Dialect(Dialect):
-    pass
-
-
 def _columns(src: str, key: str, cols: Any, header: bool) -> Any:
     """1-based column numbers -> 0-based; names kept (they need a header)."""
     def one(c: Any) -> Any:
@@ -274,7 +276,7 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
     base = Path(source).parent
     if not isinstance(d, dict):
         raise ConfigError(f"{src}: [top level] must be a table")
-    doc = validate(RobotFile, d, _Dialect(src))
+    doc = validate(RobotFile, d, Dialect(src))
     r, lg = doc.robot, doc.log
     urdf = (base / r.urdf) if not Path(r.urdf).is_absolute() else Path(r.urdf)
     if not urdf.is_file():
@@ -325,7 +327,7 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
             ShapeSpec.parse(fr.shape)
         except ValueError as exc:
             raise ConfigError(f"{src}: friction.shape {fr.shape!r}: {exc}") from None
-    friction = FrictionSpec(model=fr.model, n_harmonics=nh, ridge=rg, jump=fr.jump,
+    friction = FrictionSpec(n_harmonics=nh, ridge=rg, jump=fr.jump,
                             stribeck_velocity=fr.stribeck_velocity, stick_velocity=fr.stick_velocity,
                             position_harmonics=fr.position_harmonics, folds=fr.folds, shape=fr.shape)
     ft = doc.fit or FitTable.model_validate({})
