@@ -15,7 +15,7 @@ import pytest
 
 from fsnn_toolbox._lazy import lazy_face, read_face
 
-STAGES = ["data", "model", "sim", "ident", "design", "report", "sweep", "export"]
+STAGES = ["data", "model", "sim", "ident", "design", "report", "sweep", "export", "robot"]
 HEAVY = ("numba", "scipy", "sklearn", "pandas", "matplotlib", "casadi", "control", "jinja2")
 
 
