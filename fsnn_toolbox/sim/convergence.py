@@ -349,5 +349,5 @@ def weights_convergence(t_w: np.ndarray, weights: np.ndarray, t: np.ndarray, e: 
         return result(False, None, f"settled only from {ts:.4g} s: {(t_end - ts) / P:.2f} periods before "
                                    f"the end, {criterion.min_periods:g} needed", dw_last, de_last, e_last,
                       tw, te, by)
-    return result(True, ts, f"converged (decided by the {by} test{'s' if by == 'both' else ''})",
+    return result(True, ts, "converged (decided by " + ("both tests)" if by == "both" else f"the {by} test)"),
                   dw_last, de_last, e_last, tw, te, by)
