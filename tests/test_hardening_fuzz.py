@@ -227,8 +227,18 @@ def test_fuzz_carriage_returns(tmp_path_factory, rows, crs, ending):
     p = tmp_path_factory.mktemp("cr") / "log.csv"
     p.write_bytes(text.encode())
     stray = [i for i, c in enumerate(text) if c == "\r" and text[i + 1: i + 2] != "\n"]
+    import warnings
+
+    from fsnn_toolbox.data import TruncatedRowWarning
+
     try:
-        ds = load_log(p, columns=["tau", "q"], time="t")
+        with warnings.catch_warnings(record=True) as caught:
+            # a CR LF inserted inside the last row cuts it short: read up to it, with one
+            # warning naming the line (data.rows: the short-last-row rule)
+            warnings.simplefilter("always", TruncatedRowWarning)
+            ds = load_log(p, columns=["tau", "q"], time="t")
+        for w in caught:
+            assert issubclass(w.category, TruncatedRowWarning) and "log.csv: line" in str(w.message)
     except DatasetError as exc:
         msg = str(exc)
         assert "\n" not in msg and "log.csv" in msg

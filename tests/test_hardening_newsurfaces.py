@@ -43,7 +43,7 @@ def _spec(tmp_path: Path, gains: str = "[10.0, 10.6956, 8.4566, 9.0029, 9.48, 10
     p.write_text(f'[robot]\nname = "r"\nurdf = "{urdf}"\ndrive_gains = {gains}\nflange = "tool0"\n'
                  '[log]\nformat = "csv"\nheader = false\ntime = 1\nposition = [2, 3, 4, 5, 6, 7]\n'
                  'velocity = [8, 9, 10, 11, 12, 13]\ncurrent = [14, 15, 16, 17, 18, 19]\n'
-                 '[friction]\nmodel = "fsnn"\nn_harmonics = [2]\n[[run]]\nfile = "a.csv"\n')
+                 '[friction]\nn_harmonics = [2]\n[[run]]\nfile = "a.csv"\n')
     return p
 
 
