@@ -25,6 +25,27 @@ def test_hunting_section_sets_the_predictions_beside_the_simulation():
     assert "agrees with the simulation" in quiet["html"]
 
 
+def test_the_hunting_figures_and_html_do_not_simulate(monkeypatch):
+    """The section's simulation is the study's (hunting_study); drawing and rendering only read it."""
+    from markupsafe import Markup
+
+    import fsnn_toolbox.sim as sim
+    import fsnn_toolbox.sim.hunting as sim_hunting
+    from fsnn_toolbox.report.hunting import hunting_figures, hunting_html, hunting_study
+
+    hs = hunting_study(load_scenario("hunting_lugre_pid"))
+
+    def refuse(*_a, **_k):
+        raise AssertionError("simulated while rendering")
+
+    monkeypatch.setattr(sim, "simulate", refuse)
+    monkeypatch.setattr(sim_hunting, "hunting", refuse)
+    figs = hunting_figures(hs)
+    assert [f.id for f in figs] == ["fig-hunting-trajectory"] and figs[0].section == "hunting"
+    html = hunting_html(hs, {f.id: {"id": f.id, "svg": Markup(f.svg), "caption": f.caption} for f in figs})
+    assert "<svg" in html and "does not agree" in html
+
+
 def test_recipe_hunting_key_is_checked(tmp_path: Path):
     p = tmp_path / "r.toml"
     p.write_text(QUICK + '\n[hunting]\nscenario = "nowhere_scenario"\n')

@@ -101,7 +101,7 @@ fig.tight_layout()
 # loop (``reports/scenarios/brake_wheel_replay_fsnn.toml``: the reference, the controller,
 # the fitted model as plant).  In closed loop the position is mostly the reference; the
 # tracking error ``q_d - q`` is what the friction decides, so that is what is compared.
-from fsnn_toolbox.report.machine import _load  # noqa: E402
+from fsnn_toolbox.report.machine import scenario_on_model  # noqa: E402
 from fsnn_toolbox.report.study import replay_fit  # noqa: E402
 
 scenario = ROOT / "reports" / "scenarios" / "brake_wheel_replay_fsnn.toml"
@@ -109,6 +109,6 @@ with tempfile.TemporaryDirectory() as tmp:
     for name, res in (("one stage", one), ("two stages", two)):
         path = Path(tmp) / f"{name.replace(' ', '_')}.json"
         res.save(path)
-        fit, what = replay_fit(_load(scenario, path))
+        fit, what = replay_fit(scenario_on_model(scenario, path))
         print(f"{name:>10}: FIT of the tracking error {fit:.1f} %")
 print(what)

@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING
 from .._lazy import lazy_face
 
 if TYPE_CHECKING:
-    from .figures import Figure, make_figures
+    from .base import Figure
+    from .figures import make_figures
     from .recipe import (
         BASELINE_MODELS,
         ChecksSpec,

@@ -1,95 +1,28 @@
-"""The report's figures: matplotlib (Agg, no pyplot) rendered to inline SVG strings.
-
-Text stays text (``svg.fonttype = 'none'``, DejaVu Sans), so it is sharp, searchable and
-small; dense point clouds are rasterised inside the SVG.  Every element id is prefixed
-with the figure's id, so several SVGs can live in one HTML page.  Strings from user files
-(column names) are passed through :func:`_plain` so matplotlib never reads them as
-mathtext; matplotlib's SVG writer escapes them as XML text.
+"""The report's figures of the study (data, fit, gains, closed loop): matplotlib (no
+pyplot) rendered to SVG strings by :mod:`.base` (its style, decimation and SVG rules).
 """
 
 from __future__ import annotations
 
-import io
 import math
-import re
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .study import RunPart, Study
+from .base import COLORS, MAX_POINTS, Figure, decimate, plain, rc, svg_from_figure, thin
+
+if TYPE_CHECKING:
+    from .study import RunPart, Study
 
 __all__ = ["Figure", "make_figures", "svg_from_figure", "MAX_POINTS"]
-
-#: longest line drawn (points); longer signals are decimated by an envelope (min/max)
-MAX_POINTS = 2400
-_RC = {
-    "svg.fonttype": "none",
-    "svg.hashsalt": "fsnn-report",
-    "font.family": "DejaVu Sans",
-    "font.size": 8.5,
-    "axes.titlesize": 9,
-    "axes.labelsize": 8.5,
-    "legend.fontsize": 7.5,
-    "xtick.labelsize": 7.5,
-    "ytick.labelsize": 7.5,
-    "axes.grid": True,
-    "grid.alpha": 0.3,
-    "grid.linewidth": 0.5,
-    "lines.linewidth": 1.0,
-    "axes.spines.top": False,
-    "axes.spines.right": False,
-    "path.simplify": True,
-    "path.simplify_threshold": 0.5,
-    "axes.prop_cycle": None,  # set in _rc()
-}
-_COLORS = ["#1f5fa8", "#d1495b", "#2a9d8f", "#e9a03b", "#6a4c93", "#555555", "#8ab17d"]
-
-
-@dataclass(frozen=True)
-class Figure:
-    """One rendered figure.
-
-    Attributes
-    ----------
-    id : str
-        HTML id (``fig-...``), unique in the report.
-    section : str
-        Section it belongs to (``data``, ``fit``, ``gains``, ``closed_loop``).
-    caption : str
-        Plain text (escaped by the template).
-    svg : str
-        The ``<svg>`` element.
-    """
-
-    id: str
-    section: str
-    caption: str
-    svg: str
-
-
-def _rc() -> dict[str, Any]:
-    from cycler import cycler
-
-    rc = dict(_RC)
-    rc["axes.prop_cycle"] = cycler(color=_COLORS)
-    return rc
-
-
-def _plain(text: str) -> str:
-    """A user string safe from mathtext (``$`` escaped)."""
-    return str(text).replace("$", r"\$")
 
 
 def _unit(name: str, unit: str | None) -> str:
     """``name [unit]``; ``''`` (not known) -> ``"unknown unit"``, None -> no unit (row index)."""
     from ..data.units import show_unit
 
-    return _plain(name if unit is None else f"{name} [{show_unit(unit)}]")
-
-
-_ID_RE = re.compile(r'\bid="([^"]+)"')
+    return plain(name if unit is None else f"{name} [{show_unit(unit)}]")
 
 
 def normal_probability(x: np.ndarray, n_points: int = 600) -> tuple[np.ndarray, np.ndarray,
@@ -157,49 +90,6 @@ def _place_legends(fig: Any) -> None:
         fig.subplots_adjust(top=top)
 
 
-def svg_from_figure(fig: Any, fig_id: str, title: str) -> str:
-    """Render a matplotlib Figure to an ``<svg>`` element string with ids prefixed by
-    ``fig_id``, an accessible title, and the XML prologue removed."""
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg", metadata={"Date": None, "Creator": None}, dpi=110)
-    s = buf.getvalue()
-    s = s[s.index("<svg"):]
-    ids = set(_ID_RE.findall(s))
-    s = _ID_RE.sub(lambda m: f'id="{fig_id}-{m.group(1)}"', s)
-    s = re.sub(r"url\(#([^)]+)\)", lambda m: f"url(#{fig_id}-{m.group(1)})"
-               if m.group(1) in ids else m.group(0), s)
-    s = re.sub(r'href="#([^"]+)"', lambda m: f'href="#{fig_id}-{m.group(1)}"'
-               if m.group(1) in ids else m.group(0), s)
-    from markupsafe import escape
-
-    s = s.replace("<svg ", f'<svg class="plot" role="img" aria-label="{escape(title)}" ', 1)
-    return s
-
-
-def _decimate(x: np.ndarray, *ys: np.ndarray, n: int = MAX_POINTS) -> tuple[np.ndarray, ...]:
-    """Envelope decimation: keep, per bucket, the first sample and the min and max of the
-    first signal (so spikes and jumps survive)."""
-    m = x.size
-    if m <= n:
-        return (x, *ys)
-    y0 = ys[0] if ys else x
-    nb = max(n // 3, 1)
-    size = -(-m // nb)
-    pad = nb * size - m
-    yy = np.concatenate([y0, np.full(pad, y0[-1])]).reshape(nb, size)
-    base = np.arange(nb) * size
-    idx = np.concatenate([base, base + np.argmin(yy, axis=1), base + np.argmax(yy, axis=1), [m - 1]])
-    idx = np.unique(np.minimum(idx, m - 1))
-    return (x[idx], *(y[idx] for y in ys))
-
-
-def _thin(n: int, limit: int = 6000) -> np.ndarray:
-    """Indices of at most ``limit`` evenly spread samples (scatter plots)."""
-    if n <= limit:
-        return np.arange(n)
-    return np.linspace(0, n - 1, limit).astype(int)
-
-
 class _Builder:
     def __init__(self) -> None:
         from matplotlib.figure import Figure as MplFigure
@@ -234,7 +124,7 @@ def _data(b: _Builder, s: Study) -> None:
     for i, nm in enumerate(names):
         a = ax[i, 0]
         y = fp.y if nm == f.target else ds.column(nm)
-        a.plot(*_decimate(fp.t, y), color=_COLORS[i % len(_COLORS)], lw=0.7)
+        a.plot(*decimate(fp.t, y), color=COLORS[i % len(COLORS)], lw=0.7)
         a.set_ylabel(_unit(nm, ds.units.get(nm, "")))
         if n < fp.t.size:
             a.axvline(fp.t[n], color="k", lw=0.8, ls="--")
@@ -245,16 +135,16 @@ def _data(b: _Builder, s: Study) -> None:
 
     fig, ax = b.new(7.2, 3.0)
     a = ax[0, 0]
-    idx = _thin(fp.y.size)
+    idx = thin(fp.y.size)
     est = idx[idx < n]
     val = idx[idx >= n]
     a.scatter(fp.velocity[est], fp.friction[est], s=2, alpha=0.35, lw=0, label="estimation",
-              rasterized=True, color=_COLORS[0])
+              rasterized=True, color=COLORS[0])
     a.scatter(fp.velocity[val], fp.friction[val], s=2, alpha=0.35, lw=0, label="validation",
-              rasterized=True, color=_COLORS[1])
+              rasterized=True, color=COLORS[1])
     if fp.truth is not None:
         a.scatter(fp.velocity[idx], fp.truth[idx], s=1.5, lw=0, color="k", alpha=0.5,
-                  label=_plain(f"{s.recipe.data.truth} (true)"), rasterized=True)
+                  label=plain(f"{s.recipe.data.truth} (true)"), rasterized=True)
     ylab = f.target if not f.linear else f"{f.target} - linear terms"
     a.set_xlabel(_unit(fp.velocity_name, fp.velocity_unit))
     a.set_ylabel(_unit(ylab, fp.target_unit))
@@ -277,8 +167,8 @@ def _fit(b: _Builder, s: Study) -> None:
     for j, (lab, sl) in enumerate(parts):
         a = ax[0, j]
         t = fp.t[sl]
-        a.plot(*_decimate(t, fp.y[sl]), color="#888888", lw=0.8, label="data")
-        a.plot(*_decimate(t, fp.y_hat[sl]), color=_COLORS[0], lw=0.9, label="FSNN fit")
+        a.plot(*decimate(t, fp.y[sl]), color="#888888", lw=0.8, label="data")
+        a.plot(*decimate(t, fp.y_hat[sl]), color=COLORS[0], lw=0.9, label="FSNN fit")
         a.set_title(f"{lab} part")
         a.set_xlabel(tlabel)
         if j == 0:
@@ -290,16 +180,16 @@ def _fit(b: _Builder, s: Study) -> None:
     res = fp.y - fp.y_hat
     fig, ax = b.new(7.2, 2.6, 1, 2, width_ratios=[2.3, 1.4])
     a = ax[0, 0]
-    a.plot(*_decimate(fp.t[:n], res[:n]), lw=0.6, color=_COLORS[0], label="estimation")
+    a.plot(*decimate(fp.t[:n], res[:n]), lw=0.6, color=COLORS[0], label="estimation")
     if n < res.size:
-        a.plot(*_decimate(fp.t[n:], res[n:]), lw=0.6, color=_COLORS[1], label="validation")
+        a.plot(*decimate(fp.t[n:], res[n:]), lw=0.6, color=COLORS[1], label="validation")
     a.set_xlabel(tlabel)
     a.set_ylabel(_unit("residual", fp.target_unit))
     _legend(a)
     a.set_title("Residuals y - y_hat")
     h = ax[0, 1]
     qz, qr, line = normal_probability(res[:n])
-    h.plot(qz, qr, ".", ms=2.0, color=_COLORS[0], rasterized=True)
+    h.plot(qz, qr, ".", ms=2.0, color=COLORS[0], rasterized=True)
     h.plot(line[0], line[1], "-", lw=0.9, color="#333333")
     h.set_xlabel("normal quantile")
     h.set_ylabel(_unit("residual", fp.target_unit))
@@ -313,9 +203,9 @@ def _fit(b: _Builder, s: Study) -> None:
     fig, ax = b.new(7.2, 2.3)
     a = ax[0, 0]
     lags, vals, band = np.asarray(acf["lags"]), np.asarray(acf["acf"]), float(acf["band"])
-    a.vlines(lags, 0, vals, color=_COLORS[0], lw=1.4)
-    a.plot(lags, vals, "o", ms=2.5, color=_COLORS[0])
-    a.axhspan(-band, band, color=_COLORS[2], alpha=0.2, label=f"95 % band ±{band:.3g}")
+    a.vlines(lags, 0, vals, color=COLORS[0], lw=1.4)
+    a.plot(lags, vals, "o", ms=2.5, color=COLORS[0])
+    a.axhspan(-band, band, color=COLORS[2], alpha=0.2, label=f"95 % band ±{band:.3g}")
     a.axhline(0, color="k", lw=0.6)
     a.set_xlabel("lag [samples]")
     a.set_ylabel("autocorrelation")
@@ -330,7 +220,7 @@ def _fit(b: _Builder, s: Study) -> None:
     a = ax[0, 0]
     ls = 0.5 * fp.result.estimation.rmse ** 2
     if hist.size:
-        a.plot(np.arange(1, hist.size + 1), hist, "o-", ms=2.5, color=_COLORS[0],
+        a.plot(np.arange(1, hist.size + 1), hist, "o-", ms=2.5, color=COLORS[0],
                label="delta rule: mean e^2/2 per epoch")
         vals = np.concatenate([hist, [ls]]) if math.isfinite(ls) and ls > 0 else hist
         vals = vals[np.isfinite(vals) & (vals > 0)]
@@ -338,7 +228,7 @@ def _fit(b: _Builder, s: Study) -> None:
             a.set_yscale("log")  # a log axis only when the curve spans decades
             _few_log_ticks(a)
     if f.method == "lstsq" and math.isfinite(ls) and ls > 0:
-        a.axhline(ls, color=_COLORS[1], ls="--", label="least squares (estimation)")
+        a.axhline(ls, color=COLORS[1], ls="--", label="least squares (estimation)")
     a.set_xlabel("epoch")
     a.set_ylabel(_unit("loss", f"({fp.target_unit})^2" if fp.target_unit else ""))
     eta = fp.delta.model.learning_rate_
@@ -349,20 +239,20 @@ def _fit(b: _Builder, s: Study) -> None:
 
     fig, ax = b.new(7.2, 3.1)
     a = ax[0, 0]
-    idx = _thin(fp.y.size, 4000)
+    idx = thin(fp.y.size, 4000)
     a.scatter(fp.velocity[idx], fp.friction[idx], s=2, color="#999999", alpha=0.4, lw=0,
               rasterized=True, label="data")
     v = fp.velocity
     vg = np.linspace(float(np.min(v)), float(np.max(v)), 801)
     if fp.grid_v is not None and fp.grid_f is not None:
-        a.plot(fp.grid_v, fp.grid_f, color=_COLORS[0], lw=1.6, label="FSNN")
+        a.plot(fp.grid_v, fp.grid_f, color=COLORS[0], lw=1.6, label="FSNN")
     else:
-        a.scatter(v[idx], fp.friction_hat[idx], s=2, color=_COLORS[0], lw=0, rasterized=True,
+        a.scatter(v[idx], fp.friction_hat[idx], s=2, color=COLORS[0], lw=0, rasterized=True,
                   label="FSNN (at the samples)")
     for i, bl in enumerate(s.baselines):
         if bl.model is None:
             continue
-        a.plot(vg, np.asarray(bl.model(vg), dtype=float), lw=1.1, color=_COLORS[(i + 1) % len(_COLORS)],
+        a.plot(vg, np.asarray(bl.model(vg), dtype=float), lw=1.1, color=COLORS[(i + 1) % len(COLORS)],
                ls=("--", "-.", ":", (0, (5, 1)), (0, (3, 1, 1, 1)))[i % 5],
                label=f"{bl.name} (val. RMSE {bl.rmse_validation:.3g})")
     a.set_xlabel(_unit(fp.velocity_name, fp.velocity_unit))
@@ -385,15 +275,15 @@ def _gains(b: _Builder, s: Study) -> None:
     a = ax[0, 0]
     rmax = 2.5 * rr if math.isfinite(rr) and rr > 0 else 1.0
     r = np.linspace(-rmax, rmax, 801)
-    a.plot(r, -a_gain * r ** 2 + np.abs(r) * bnd, color=_COLORS[0],
+    a.plot(r, -a_gain * r ** 2 + np.abs(r) * bnd, color=COLORS[0],
            label="L' bound -(K_v+B) r^2 + |r|(eps_N+b_d)")
     a.axhline(0, color="k", lw=0.6)
     for sgn in (-1, 1):
-        a.axvline(sgn * rr, color=_COLORS[1], ls="--", lw=0.9,
+        a.axvline(sgn * rr, color=COLORS[1], ls="--", lw=0.9,
                   label="claimed |r| bound" if sgn > 0 else None)
     cert = gc.certificate
     if cert is not None and "r" in cert.argmax:
-        a.plot([cert.argmax["r"]], [cert.max_derivative], "o", color=_COLORS[3],
+        a.plot([cert.argmax["r"]], [cert.max_derivative], "o", color=COLORS[3],
                label=f"certificate: max L' = {cert.max_derivative:.2g} W")
     a.set_xlabel(_unit("r", s.units["velocity"]))
     a.set_ylabel("L' [W]")
@@ -401,7 +291,7 @@ def _gains(b: _Builder, s: Study) -> None:
     _legend(a, fontsize=6.5)
     p = ax[0, 1]
     poles = np.asarray(gc.loop.poles)
-    p.plot(poles.real, poles.imag, "x", ms=8, mew=2, color=_COLORS[1])
+    p.plot(poles.real, poles.imag, "x", ms=8, mew=2, color=COLORS[1])
     for z in poles:
         p.annotate(f"{z.real:.4g}", (z.real, z.imag), textcoords="offset points", xytext=(0, 8),
                    ha="center", fontsize=7)
@@ -424,17 +314,17 @@ def _run_figs(b: _Builder, s: Study, i: int, rp: RunPart) -> None:
     slug = f"run{i + 1}"
     fig, ax = b.new(7.2, 2.5, 1, 2, width_ratios=[3, 1.3])
     a = ax[0, 0]
-    for nm, lab, c in (("tau", "tau (applied)", "#333333"), ("tau_pd", "K_v r (PD part)", _COLORS[0]),
+    for nm, lab, c in (("tau", "tau (applied)", "#333333"), ("tau_pd", "K_v r (PD part)", COLORS[0]),
                        ("tau_fsnn", "adaptive part" if rp.kind != "exact" else "compensation",
-                        _COLORS[1])):
-        a.plot(*_decimate(t, res[nm]), lw=0.8, color=c, label=lab)
+                        COLORS[1])):
+        a.plot(*decimate(t, res[nm]), lw=0.8, color=c, label=lab)
     a.set_xlabel("t [s]")
     a.set_ylabel("torque [N m]")
-    a.set_title(_plain(f"{rp.label}: control torque split"))
+    a.set_title(plain(f"{rp.label}: control torque split"))
     _legend(a, fontsize=6.5)
     z = ax[0, 1]
     w = t >= t[-1] - min(rp.metrics["last_window"], 5.0)
-    for nm, c in (("tau", "#333333"), ("tau_pd", _COLORS[0]), ("tau_fsnn", _COLORS[1])):
+    for nm, c in (("tau", "#333333"), ("tau_pd", COLORS[0]), ("tau_fsnn", COLORS[1])):
         z.plot(t[w], res[nm][w], lw=0.8, color=c)
     z.set_title("last seconds")
     z.set_xlabel("t [s]")
@@ -445,15 +335,15 @@ def _run_figs(b: _Builder, s: Study, i: int, rp: RunPart) -> None:
             "exact": "exact compensation"}.get(rp.kind, "adaptive part")
     fig, ax = b.new(7.2, 2.5, 1, 2, width_ratios=[3, 1.3])
     a = ax[0, 0]
-    a.plot(*_decimate(t, res["friction"]), lw=0.8, color="#333333", label="true friction")
-    a.plot(*_decimate(t, res["tau_fsnn"]), lw=0.8, color=_COLORS[1], label=what)
+    a.plot(*decimate(t, res["friction"]), lw=0.8, color="#333333", label="true friction")
+    a.plot(*decimate(t, res["tau_fsnn"]), lw=0.8, color=COLORS[1], label=what)
     a.set_xlabel("t [s]")
     a.set_ylabel("torque [N m]")
-    a.set_title(_plain(f"{rp.label}: {what.split(' W^T')[0]} against the true friction"))
+    a.set_title(plain(f"{rp.label}: {what.split(' W^T')[0]} against the true friction"))
     _legend(a, fontsize=6.5)
     z = ax[0, 1]
     z.plot(t[w], res["friction"][w], lw=0.8, color="#333333")
-    z.plot(t[w], res["tau_fsnn"][w], lw=0.8, color=_COLORS[1])
+    z.plot(t[w], res["tau_fsnn"][w], lw=0.8, color=COLORS[1])
     z.set_title("last seconds")
     z.set_xlabel("t [s]")
     b.add(fig, f"fig-{slug}-friction", "closed_loop", f"{rp.label}: the {what.split(' W^T')[0]} "
@@ -475,7 +365,7 @@ def _run_figs(b: _Builder, s: Study, i: int, rp: RunPart) -> None:
         a.set_xlabel("velocity q_dot [rad/s]")
         a.set_ylabel("friction [N m]")
         w0, w1 = rp.window
-        a.set_title(_plain(f"{rp.label}: the network frozen at several moments"))
+        a.set_title(plain(f"{rp.label}: the network frozen at several moments"))
         _legend(a, fontsize=6.5, markerscale=3)
         b.add(fig, f"fig-{slug}-moments", "closed_loop", f"{rp.label}: the FSNN with its weights "
               f"W(t_k) at several moments, evaluated on the inputs of t = {w0:.3g}..{w1:.3g} s and "
@@ -503,7 +393,7 @@ def _closed_loop(b: _Builder, s: Study) -> None:
     ref = s.runs[0].result
     fig, ax = b.new(7.2, 2.4, 1, 2)
     a = ax[0, 0]
-    a.plot(*_decimate(ref.t, ref["q_d"]), color="#333333", lw=1.0, label="q_d")
+    a.plot(*decimate(ref.t, ref["q_d"]), color="#333333", lw=1.0, label="q_d")
     a.set_xlabel("t [s]")
     a.set_ylabel("q_d [rad]")
     a.set_title("Desired trajectory")
@@ -512,10 +402,10 @@ def _closed_loop(b: _Builder, s: Study) -> None:
     vmax = float(np.max(np.abs(ref["q_d_dot"]))) * 1.2 or 1.0
     vg = np.linspace(-vmax, vmax, 1001)
     if fr is not None:
-        c.plot(vg, np.asarray(fr(vg), dtype=float), color=_COLORS[1], lw=1.4)
+        c.plot(vg, np.asarray(fr(vg), dtype=float), color=COLORS[1], lw=1.4)
     c.set_xlabel("velocity [rad/s]")
     c.set_ylabel("F(v) [N m]")
-    c.set_title(_plain(f"Plant friction ({fr.name if fr is not None else 'none'})"))
+    c.set_title(plain(f"Plant friction ({fr.name if fr is not None else 'none'})"))
     b.add(fig, "fig-cl-reference", "closed_loop", "The desired trajectory and the plant's friction "
           "characteristic (paper figures 5 and 6).")
 
@@ -523,9 +413,9 @@ def _closed_loop(b: _Builder, s: Study) -> None:
     a = ax[0, 0]
     for i, rp in enumerate(s.runs):
         t, e = rp.result.t, np.abs(rp.result["e"])
-        td, ed = _decimate(t, e)
-        a.semilogy(td, np.maximum(ed, 1e-9), lw=0.8, color=_COLORS[i % len(_COLORS)],
-                   label=_plain(rp.label))
+        td, ed = decimate(t, e)
+        a.semilogy(td, np.maximum(ed, 1e-9), lw=0.8, color=COLORS[i % len(COLORS)],
+                   label=plain(rp.label))
     _few_log_ticks(a)
     if s.gains is not None and math.isfinite(s.gains.e_bound):
         a.axhline(s.gains.e_bound, color="k", ls="--", lw=0.8, label="ultimate |e| bound")
@@ -542,8 +432,8 @@ def _closed_loop(b: _Builder, s: Study) -> None:
         a = ax[0, 0]
         for i, rp in enumerate(s.runs):
             if rp in adaptive:
-                a.plot(*_decimate(rp.result.t, rp.result["w_norm"]), lw=0.9,
-                       color=_COLORS[i % len(_COLORS)], label=_plain(rp.label))
+                a.plot(*decimate(rp.result.t, rp.result["w_norm"]), lw=0.9,
+                       color=COLORS[i % len(COLORS)], label=plain(rp.label))
         a.set_xlabel("t [s]")
         a.set_ylabel("||W|| (||theta|| for the regressor)")
         a.set_title("Weight-norm convergence")
@@ -573,7 +463,7 @@ def make_figures(study: Study, *, progress: Callable[[str], None] | None = None)
     # no pyplot: Figure objects render through the SVG backend (Agg for rasterised parts),
     # whatever backend the caller's session uses
     b = _Builder()
-    with matplotlib.rc_context(_rc()):  # type: ignore[arg-type]
+    with matplotlib.rc_context(rc()):  # type: ignore[arg-type]
         for name, fn in (("data", _data), ("fit", _fit), ("gains", _gains),
                          ("closed loop", _closed_loop)):
             n0 = len(b.figures)
@@ -585,5 +475,18 @@ def make_figures(study: Study, *, progress: Callable[[str], None] | None = None)
 
                 for fig_id, section, caption, mfig in report_figures(study, max_points=MAX_POINTS):
                     b.add(mfig, fig_id, section, caption)
+        # the sections after the closed loop, in the report's order
+        if study.robustness is not None:
+            from .robustness import robustness_figures
+
+            b.figures += robustness_figures(*study.robustness)
+        if study.machine is not None:
+            from .machine import machine_figures
+
+            b.figures += machine_figures(study.machine)
+        if study.hunting is not None:
+            from .hunting import hunting_figures
+
+            b.figures += hunting_figures(study.hunting)
     return b.figures
 

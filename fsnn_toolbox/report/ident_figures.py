@@ -21,9 +21,9 @@ def _envelope(t: np.ndarray, *ys: np.ndarray, n: int | None) -> tuple[np.ndarray
     """At most about ``n`` points per line (the report's envelope decimation; None: all)."""
     if n is None or t.size <= n:
         return (t, *ys)
-    from .figures import _decimate
+    from .base import decimate
 
-    return _decimate(t, *ys, n=n)
+    return decimate(t, *ys, n=n)
 
 
 def compare_figure(result: Any, *, max_points: int | None = None) -> Any:

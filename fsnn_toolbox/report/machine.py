@@ -30,25 +30,24 @@ errors: the warm start is *faster* when it gets below that level for good earlie
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .figures import Figure, _plain, _rc, svg_from_figure
+from .base import Figure, decimate, fmt_text, plain, rc, svg_from_figure
 
-__all__ = ["machine_section", "machine_section_of_study", "period_rms", "time_to_converged_error",
-           "time_to_level",
-           "CONVERGED_TOLERANCE"]
+__all__ = ["machine_section", "machine_study", "machine_study_of", "machine_figures", "machine_html",
+           "machine_rows", "MachineStudy", "scenario_on_model", "period_rms", "time_to_converged_error",
+           "time_to_level", "CONVERGED_TOLERANCE"]
 
 #: a period's RMS error within this fraction of the last period's counts as converged
 CONVERGED_TOLERANCE = 0.10
 
 
 def _fmt(x: Any, nd: int = 4) -> str:
-    from .hunting import _fmt as fmt
-
-    return "–" if isinstance(x, float) and not math.isfinite(x) else fmt(x, nd)
+    return "–" if isinstance(x, float) and not math.isfinite(x) else fmt_text(x, nd)
 
 
 def _cells(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[list[str]]:
@@ -56,14 +55,26 @@ def _cells(rows: list[dict[str, Any]], keys: tuple[str, ...]) -> list[list[str]]
     return [[_fmt(r[k]) for k in keys] for r in rows]
 
 
-def _fig(fg: Figure) -> dict[str, Any]:
-    from markupsafe import Markup
+def scenario_on_model(path: Path, model_file: Path | None) -> Any:
+    """The scenario at ``path`` with its model keys pointed at ``model_file``.
 
-    return {"id": fg.id, "svg": Markup(fg.svg), "caption": fg.caption}
+    Parameters
+    ----------
+    path : Path
+        A scenario file.
+    model_file : Path or None
+        A fitted model file: replaces ``[plant] model`` and ``[controller] initial_model``,
+        and gives an FSNN controller without ``initial_model`` its basis (None: as written).
 
+    Returns
+    -------
+    Scenario
 
-def _load(path: Path, model_file: Path | None) -> Any:
-    """The scenario at ``path`` with its model keys pointed at ``model_file``."""
+    Raises
+    ------
+    ConfigError
+        The file cannot be read or is not a valid scenario.
+    """
     import tomllib
 
     from ..errors import ConfigError
@@ -166,27 +177,25 @@ def time_to_level(rms: np.ndarray, period: float, level: float) -> float:
     return k * period
 
 
-def _replay_figure(runs: list[tuple[str, Any]], prefix: str) -> Figure:
+def _replay_figure(traces: list[tuple[str, dict[str, np.ndarray]]], prefix: str) -> Figure:
     import matplotlib
     from matplotlib.figure import Figure as MplFigure
 
     cap = ("Replay of the logged loop: measured force (black) and the simulated drive force of "
            "each plant (top); simulated minus measured (bottom).")
-    with matplotlib.rc_context(_rc()):  # type: ignore[arg-type]
+    with matplotlib.rc_context(rc()):  # type: ignore[arg-type]
         fig = MplFigure(figsize=(7.6, 4.4))
         ax = fig.subplots(2, 1, sharex=True)
         first = True
-        for i, (label, res) in enumerate(runs):
-            s = res.replay_signals
-            if s is None or "force_sim" not in s:
-                continue
+        for i, (label, s) in enumerate(traces):
             if first:
-                ax[0].plot(s["t"], s["force_measured"], color="k", lw=0.7, label="measured")
+                ax[0].plot(*decimate(s["t"], s["force_measured"]), color="k", lw=0.7, label="measured")
                 first = False
-            ax[0].plot(s["t"], s["force_sim"], color=f"C{i}", lw=0.6, label=label)
-            ax[1].plot(s["t"], s["force_sim"] - s["force_measured"], color=f"C{i}", lw=0.5, label=label)
-        ax[0].set_ylabel(_plain("force"))
-        ax[1].set_ylabel(_plain("error"))
+            ax[0].plot(*decimate(s["t"], s["force_sim"]), color=f"C{i}", lw=0.6, label=label)
+            ax[1].plot(*decimate(s["t"], s["force_sim"] - s["force_measured"]), color=f"C{i}", lw=0.5,
+                       label=label)
+        ax[0].set_ylabel(plain("force"))
+        ax[1].set_ylabel(plain("error"))
         ax[1].set_xlabel("t [s]")
         ax[0].legend(loc="upper right", fontsize=7)
         fig.subplots_adjust(left=0.1, right=0.98, bottom=0.12, top=0.97, hspace=0.1)
@@ -200,11 +209,11 @@ def _twin_figure(rows: list[dict[str, Any]], prefix: str) -> Figure:
 
     cap = ("Compensation study on the identified twin: RMS tracking error of each reference "
            "period; the markers show when each run reaches its converged error.")
-    with matplotlib.rc_context(_rc()):  # type: ignore[arg-type]
+    with matplotlib.rc_context(rc()):  # type: ignore[arg-type]
         fig = MplFigure(figsize=(7.6, 3.2))
         ax = fig.subplots(1, 1)
         for i, r in enumerate(rows):
-            rms = r["period_rms"]
+            rms = np.asarray(r["period_rms"], dtype=float)
             tk = np.arange(rms.size) * r["period"]
             ax.semilogy(tk, rms, "-", color=f"C{i}", lw=1.0, label=r["label"])
             tc = r["t_converged"]
@@ -212,16 +221,36 @@ def _twin_figure(rows: list[dict[str, Any]], prefix: str) -> Figure:
                 k = int(round(tc / r["period"]))
                 ax.semilogy([tc], [rms[k]], "o", color=f"C{i}", ms=4)
         ax.set_xlabel("start of the period [s]")
-        ax.set_ylabel(_plain("RMS e per period"))
+        ax.set_ylabel(plain("RMS e per period"))
         ax.legend(fontsize=7)
         fig.subplots_adjust(left=0.12, right=0.98, bottom=0.16, top=0.96)
         fid = f"{prefix}-twin"
         return Figure(fid, "machine", cap, svg_from_figure(fig, fid, cap))
 
 
-def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]], *,
-                    model_file: Path | None = None, prefix: str = "fig-machine") -> dict[str, Any]:
-    """Build the replay, drive-gains and twin-study section.
+@dataclass
+class MachineStudy:
+    """The simulations of a recipe's ``[machine]`` table and what the section shows of them
+    (:func:`machine_study`); rendered by :func:`machine_figures` and :func:`machine_html`.
+
+    Attributes
+    ----------
+    section : dict
+        ``{"title", "replay": rows, "twin": rows, "gains": dict or None, "warm_faster": bool
+        or None}`` (and ``"common_level"`` with a warm-started and a from-zero FSNN): what
+        :func:`machine_rows` judges and ``--json`` prints.
+    replay_traces : list of (str, dict)
+        Each replayed plant's label and its ``replay_signals`` (``t``, ``force_measured``,
+        ``force_sim``), for the figure.
+    """
+
+    section: dict[str, Any]
+    replay_traces: list[tuple[str, dict[str, np.ndarray]]] = field(default_factory=list)
+
+
+def machine_study(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]], *,
+                  model_file: Path | None = None) -> MachineStudy:
+    """Simulate the replay and twin scenarios and check the drive's gains.
 
     Parameters
     ----------
@@ -230,30 +259,26 @@ def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]]
     model_file : Path, optional
         The recipe's fitted model file (replaces ``plant.model`` and
         ``controller.initial_model`` in the scenarios).
-    prefix : str
-        HTML id prefix of the figures.
 
     Returns
     -------
-    dict
-        ``{"title", "html" (escaped), "replay": rows, "twin": rows, "gains": dict or None,
-        "warm_faster": bool or None}``.
+    MachineStudy
     """
     from ..sim import simulate
     from ..sim.convergence import reference_period
-    from .render import _render_fragment
 
-    ctx: dict[str, Any] = {"replay_rows": [], "gains_rows": None, "twin_rows": []}
     out: dict[str, Any] = {"title": "The identified machine in closed loop", "replay": [], "twin": [],
                            "gains": None, "warm_faster": None}
-    runs: list[tuple[str, Any]] = []
-    first_sc = None
+    traces: list[tuple[str, dict[str, np.ndarray]]] = []
+    first: tuple[Any, Any] | None = None
     for label, path in replay:
-        sc = _load(path, model_file)
-        first_sc = first_sc or sc
+        sc = scenario_on_model(path, model_file)
         res = simulate(sc, raise_on_failure=False)
+        first = first or (sc, res)
         lab = label or sc.name
-        runs.append((lab, res))
+        sig = res.replay_signals
+        if sig is not None and "force_sim" in sig:
+            traces.append((lab, {k: np.asarray(sig[k]) for k in ("t", "force_measured", "force_sim")}))
         rp = res.extra.get("replay") or {}
         f, q = rp.get("force") or {}, rp.get("position") or {}
         pdir = f.get("per_direction") or {}
@@ -266,18 +291,11 @@ def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]]
             "minus_pct": (pdir.get("negative") or {}).get("rel_error_pct"),
             "rest_pct": (pdir.get("rest") or {}).get("rel_error_pct"),
             "position_rms": q.get("rms"), "position_rel_pct": q.get("rel_error_pct")})
-    if out["replay"]:
-        ctx["replay_rows"] = _cells(out["replay"], ("label", "force_rel_pct", "force_rms", "plus_pct",
-                                                    "minus_pct", "rest_pct", "position_rms", "status"))
-        ctx["replay_figure"] = _fig(_replay_figure(runs, prefix))
-    if first_sc is not None and first_sc.controller.kind in ("cascade", "cascade_fsnn"):
-        out["gains"] = _gains(first_sc, runs[0][1])
-        g = out["gains"]
-        ctx["gains_text"] = g["text"]
-        ctx["gains_rows"] = _cells(g["checks"], ("name", "passed", "value", "limit", "detail"))
+    if first is not None and first[0].controller.kind in ("cascade", "cascade_fsnn"):
+        out["gains"] = _gains(*first)
     rows: list[dict[str, Any]] = []
     for label, path in twin:
-        sc = _load(path, model_file)
+        sc = scenario_on_model(path, model_file)
         res = simulate(sc, raise_on_failure=False)
         period, _src = reference_period(sc.reference)
         rms = period_rms(res.t, res["e"], period) if res.status == "ok" else np.array([])
@@ -294,7 +312,6 @@ def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]]
     if rows:
         warm = [r for r in rows if r["what"] == "online FSNN, warm-started"]
         zero = [r for r in rows if r["what"] == "online FSNN from zero"]
-        level = math.nan
         if warm and zero:
             # the common converged level: the worse of the two last-period errors, + 10 %
             level = (1 + CONVERGED_TOLERANCE) * max(warm[0]["rms_last"], zero[0]["rms_last"])
@@ -305,6 +322,64 @@ def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]]
             out["common_level"] = level
         for r in rows:
             r.setdefault("t_common_level", math.nan)
+            r["period_rms"] = r["period_rms"].tolist()
+    out["twin"] = rows
+    return MachineStudy(out, traces)
+
+
+def machine_figures(ms: MachineStudy, prefix: str = "fig-machine") -> list[Figure]:
+    """The section's figures: the replay overlay (with replays) and the twin's per-period
+    errors (with twin runs).
+
+    Parameters
+    ----------
+    ms : MachineStudy
+    prefix : str
+        HTML id prefix of the figures.
+
+    Returns
+    -------
+    list of Figure
+    """
+    out = []
+    if ms.section["replay"]:
+        out.append(_replay_figure(ms.replay_traces, prefix))
+    if ms.section["twin"]:
+        out.append(_twin_figure(ms.section["twin"], prefix))
+    return out
+
+
+def machine_html(ms: MachineStudy, figures: dict[str, Any], prefix: str = "fig-machine") -> str:
+    """The section's HTML (escaped text, tables, the figures).
+
+    Parameters
+    ----------
+    ms : MachineStudy
+    figures : dict
+        Figure id -> ``{"id", "svg" (Markup), "caption"}`` (the rendered
+        :func:`machine_figures`).
+    prefix : str
+        Their id prefix.
+
+    Returns
+    -------
+    str
+    """
+    from .base import render_fragment
+
+    out = ms.section
+    ctx: dict[str, Any] = {"replay_rows": [], "gains_rows": None, "twin_rows": []}
+    if out["replay"]:
+        ctx["replay_rows"] = _cells(out["replay"], ("label", "force_rel_pct", "force_rms", "plus_pct",
+                                                    "minus_pct", "rest_pct", "position_rms", "status"))
+        ctx["replay_figure"] = figures[f"{prefix}-replay"]
+    g = out["gains"]
+    if g is not None:
+        ctx["gains_text"] = g["text"]
+        ctx["gains_rows"] = _cells(g["checks"], ("name", "passed", "value", "limit", "detail"))
+    rows = out["twin"]
+    if rows:
+        level = out.get("common_level", math.nan)
         tol = format(100 * CONVERGED_TOLERANCE, "g")
         ctx["twin_text"] = (
             "The fitted model as the plant; the drive controller alone and with an FSNN compensator "
@@ -320,13 +395,37 @@ def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]]
                + " the one started from zero."))
         ctx["twin_rows"] = _cells(rows, ("label", "what", "rms_first", "rms_last", "t_converged",
                                          "t_common_level", "weights_settle_s", "status"))
-        ctx["twin_figure"] = _fig(_twin_figure(rows, prefix))
-        for r in rows:
-            r["period_rms"] = r["period_rms"].tolist()
-    out["twin"] = rows
-    html = _render_fragment("machine.html.j2", **ctx)
-    out["html"] = html[:-1] if html.endswith("\n") else html  # the last line's newline
-    return out
+        ctx["twin_figure"] = figures[f"{prefix}-twin"]
+    html = render_fragment("machine.html.j2", **ctx)
+    return html[:-1] if html.endswith("\n") else html  # the last line's newline
+
+
+def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]], *,
+                    model_file: Path | None = None, prefix: str = "fig-machine") -> dict[str, Any]:
+    """Build the replay, drive-gains and twin-study section in one call
+    (:func:`machine_study`, :func:`machine_figures`, :func:`machine_html`).
+
+    Parameters
+    ----------
+    replay, twin : list of (label, path)
+        Scenario files (labels may be empty: the scenario's name is used).
+    model_file : Path, optional
+        The recipe's fitted model file (replaces ``plant.model`` and
+        ``controller.initial_model`` in the scenarios).
+    prefix : str
+        HTML id prefix of the figures.
+
+    Returns
+    -------
+    dict
+        ``{"title", "html" (escaped, inline SVG), "replay": rows, "twin": rows, "gains": dict
+        or None, "warm_faster": bool or None}``.
+    """
+    from markupsafe import Markup
+
+    ms = machine_study(replay, twin, model_file=model_file)
+    figs = {f.id: {"id": f.id, "svg": Markup(f.svg), "caption": f.caption} for f in machine_figures(ms, prefix)}
+    return {**ms.section, "html": machine_html(ms, figs, prefix)}
 
 
 def machine_rows(sec: dict[str, Any]) -> list[Any]:
@@ -410,32 +509,23 @@ def _gains(sc: Any, res: Any) -> dict[str, Any]:
                         "limit": float(k.limit), "detail": k.detail} for k in chk.checks]}
 
 
-def machine_section_of_study(study: Any) -> dict[str, Any]:
-    """:func:`machine_section` of a built study: its recipe's ``[machine]`` scenarios on
-    the study's own fitted model (written to a temporary model file).  Cached on the study.
+def machine_study_of(recipe: Any, fit_result: Any) -> MachineStudy:
+    """:func:`machine_study` of a recipe's ``[machine]`` scenarios on its fitted model
+    (written to a temporary model file).
 
     Parameters
     ----------
-    study : Study
-        The built study.
+    recipe : Recipe
+    fit_result : FitResult
+        The study's fit (its model is the plant).
 
     Returns
     -------
-    dict
-        As :func:`machine_section`.
+    MachineStudy
     """
     import tempfile
 
-    cached = getattr(study, "_machine_section", None)
-    if cached is not None:
-        return cached
-    r = study.recipe
     with tempfile.TemporaryDirectory(prefix="fsnn-machine-") as tmp:
         mf = Path(tmp) / "fitted_model.json"
-        study.fit.result.save(mf)
-        sec = machine_section(list(r.machine_replay), list(r.machine_twin), model_file=mf)
-    try:
-        study._machine_section = sec
-    except AttributeError:  # pragma: no cover - a frozen study
-        pass
-    return sec
+        fit_result.save(mf)
+        return machine_study(list(recipe.machine_replay), list(recipe.machine_twin), model_file=mf)

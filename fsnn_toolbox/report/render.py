@@ -8,7 +8,6 @@ written atomically (:mod:`fsnn_toolbox._files`).
 
 from __future__ import annotations
 
-import functools
 import math
 import os
 import time
@@ -19,69 +18,13 @@ from typing import Any
 
 from .._files import write_bytes_atomic, write_text_atomic
 from ..errors import MissingExtraError, ParameterError
-from .notes import fit_note
+from .base import env
 
 __all__ = ["render_html", "html_to_pdf", "build_report", "ReportOutput", "FORMATS",
            "default_out_dir", "PDF_INSTALL_HINT"]
 
 FORMATS = ("html", "pdf")
 PDF_INSTALL_HINT = "PDF output needs WeasyPrint: pip install 'fsnn_toolbox[pdf]'"
-
-
-def fmt(x: Any, digits: int = 4) -> str:
-    """A number for a table: ``digits`` significant figures, ``–`` for NaN/None, ``∞``."""
-    if x is None:
-        return "–"
-    if isinstance(x, bool):
-        return "yes" if x else "no"
-    try:
-        import numpy as np
-
-        if isinstance(x, np.integer):
-            return str(int(x))
-    except ImportError:  # pragma: no cover
-        pass
-    if isinstance(x, int):
-        return str(x)
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return str(x)
-    if math.isnan(v):
-        return "–"
-    if math.isinf(v):
-        return "∞" if v > 0 else "−∞"
-    return f"{v:.{digits}g}".replace("-", "−")
-
-
-@functools.lru_cache(maxsize=1)
-def _env() -> Any:
-    import jinja2
-
-    from ..data.units import show_unit
-
-    env = jinja2.Environment(
-        loader=jinja2.PackageLoader("fsnn_toolbox.report", "templates"),
-        autoescape=True,
-        undefined=jinja2.StrictUndefined,
-        trim_blocks=True,
-        lstrip_blocks=True,
-    )
-    env.filters["unit"] = show_unit  # '' -> "unknown unit", never a guessed one
-    env.filters["num"] = fmt
-    env.filters["fit_note"] = fit_note
-    return env
-
-
-def _render_fragment(template: str, **context: Any) -> str:
-    """A section's HTML from its template (autoescaped; mark SVG with ``Markup``)."""
-    return str(_env().get_template(template).render(**context))
-
-
-def _grid(cls: str, head: Sequence[str], rows: Sequence[Sequence[Any]], sep: str = "") -> str:
-    """One table by the templates' ``grid`` macro: ``head`` and already formatted ``rows``
-    (escaped there), ``sep`` between ``<tbody>``, the rows and ``</tbody>``."""
-    return str(_env().get_template("_tables.j2").module.grid(cls, list(head), [list(r) for r in rows], sep))
 
 
 def render_html(study: Any, figures: Sequence[Any], *, inline_svg: bool = True) -> str:
@@ -124,26 +67,24 @@ def render_html(study: Any, figures: Sequence[Any], *, inline_svg: bool = True) 
         if f.id.startswith("fig-run"):
             k = int(f.id[len("fig-run"):].split("-")[0]) - 1
             run_figs.setdefault(k, []).append(figs[f.id])
-    robustness = None
-    if study.recipe.robustness_sweep is not None:
-        from .robustness import robustness_section_from_folder
+    # the sections' content was computed by the study and their figures drawn by
+    # make_figures: here they are only rendered
+    robustness = hunting = machine = None
+    if study.robustness is not None:
+        from .robustness import robustness_html
 
-        sec = robustness_section_from_folder(study.recipe.robustness_sweep)
-        robustness = {"title": sec["title"], "html": Markup(sec["html"])}  # escaped by its builder
-    hunting = None
-    if getattr(study.recipe, "hunting_scenario", None) is not None:
-        from ..sim import load_scenario
-        from .hunting import hunting_section
+        summ = study.robustness[0]
+        robustness = {"title": f"Robustness: sweep {summ.name}",  # escaped by its builder
+                      "html": Markup(robustness_html(summ, by_section.get("robustness", [])))}
+    if study.hunting is not None:
+        from .hunting import hunting_html
 
-        hsec = hunting_section(load_scenario(study.recipe.hunting_scenario), model_file=study.recipe.hunting_model)
-        hunting = {"title": hsec["title"], "html": Markup(hsec["html"])}  # escaped by its builder
-    machine = None
-    if getattr(study.recipe, "machine_replay", None) or getattr(study.recipe, "machine_twin", None):
-        from .machine import machine_section_of_study
+        hunting = {"title": f"Hunting: {study.hunting.scenario.name}", "html": Markup(hunting_html(study.hunting, figs))}
+    if study.machine is not None:
+        from .machine import machine_html
 
-        msec = machine_section_of_study(study)
-        machine = {"title": msec["title"], "html": Markup(msec["html"])}  # escaped by its builder
-    tmpl = _env().get_template("report.html.j2")
+        machine = {"title": study.machine.section["title"], "html": Markup(machine_html(study.machine, figs))}
+    tmpl = env().get_template("report.html.j2")
     return str(tmpl.render(s=study, r=study.recipe, fig=figs, sections=by_section,
                            run_figs=run_figs, math=math, robustness=robustness, hunting=hunting,
                            machine=machine))

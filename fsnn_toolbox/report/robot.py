@@ -10,7 +10,8 @@ import numpy as np
 __all__ = ["prediction_figure", "friction_figure", "save_figure"]
 
 
-def _plt() -> Any:
+def pyplot() -> Any:
+    """matplotlib.pyplot on the Agg backend (imported on first use)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -31,7 +32,7 @@ def prediction_figure(model: Any, pred: Any) -> Any:
     -------
     matplotlib.figure.Figure
     """
-    plt = _plt()
+    plt = pyplot()
     nj = len(pred.joint_names)
     fig, axes = plt.subplots(nj, 1, figsize=(8.0, 1.6 * nj + 0.6), sharex=True, squeeze=False)
     f = pred.figures()
@@ -68,7 +69,7 @@ def friction_figure(model: Any, logs: Any) -> Any:
     """
     from ..robot.idim import RunRegressors
 
-    plt = _plt()
+    plt = pyplot()
     nj = model.arm.n_joints
     cols = 3
     rows = (nj + cols - 1) // cols
@@ -116,4 +117,4 @@ def save_figure(fig: Any, path: str | os.PathLike[str]) -> None:
     fmt = os.fspath(path).rsplit(".", 1)[-1].lower()
     with atomic_write(path, "wb") as fh:
         fig.savefig(fh, format=fmt)
-    _plt().close(fig)
+    pyplot().close(fig)

@@ -251,9 +251,9 @@ def build_robot_report(recipe: str | os.PathLike[str], doc: dict[str, Any], *, o
     from .._files import write_bytes_atomic, write_text_atomic
     from .._version import __version__
     from ..robot import fit_robot, load_robot_spec
-    from .figures import svg_from_figure
-    from .render import _env, default_out_dir, fmt, html_to_pdf
-    from .robot import _plt, friction_figure, prediction_figure
+    from .base import env, fmt, svg_from_figure
+    from .render import default_out_dir, html_to_pdf
+    from .robot import friction_figure, prediction_figure, pyplot
 
     src = str(recipe)
     rf, spec_path, vals, name = _resolve(recipe, doc)
@@ -272,7 +272,7 @@ def build_robot_report(recipe: str | os.PathLike[str], doc: dict[str, Any], *, o
     say("checks")
     rows = _checks(model, preds, logs_fit, ck)
     say("figures")
-    plt = _plt()
+    plt = pyplot()
     fig = friction_figure(model, logs_fit)
     friction_fig = {"id": "fig-friction", "svg": Markup(svg_from_figure(fig, "fig-friction", "friction curves")),
                     "caption": "Each joint's friction: FSNN and linear baseline against the fit runs' torque "
@@ -311,7 +311,7 @@ def build_robot_report(recipe: str | os.PathLike[str], doc: dict[str, Any], *, o
                 + (f", shape '{spec.friction.shape}'" if spec.friction.shape else "")
                 + ". The validation runs are scored once. Figures: 100 ||tau_hat - tau|| / ||tau|| per joint "
                 "against the logged torque.")
-    html = _env().get_template("robot.html.j2").render(
+    html = env().get_template("robot.html.j2").render(
         version=__version__, name=name, title=title, passed=all(r.passed for r in rows), rows=rows,
         lead=f"{nj} joints; FSNN friction per joint beside the linear viscous + Coulomb + offset IDIM baseline.",
         protocol=protocol, run_head=run_head, run_rows=run_rows, friction_fig=friction_fig,

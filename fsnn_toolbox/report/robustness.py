@@ -1,6 +1,6 @@
 """The report's robustness section, from a sweep's :class:`~fsnn_toolbox.sweep.RobustnessSummary`.
 
-Figures (matplotlib, no pyplot, inline SVG as in :mod:`.figures`): heat maps over the two
+Figures (matplotlib, no pyplot, SVG by :mod:`.base`): heat maps over the two
 chosen parameters (fraction of runs inside the computed bound, fraction meeting the spec,
 median tracking error) and histograms (the tracking error against the spec and the computed
 bound; ``sup |r|`` over the computed ``r_bound``).  :func:`robustness_section` returns the
@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from .figures import Figure, _plain, _rc, svg_from_figure
+from .base import Figure, plain, rc, svg_from_figure
 
-__all__ = ["robustness_figures", "robustness_section", "robustness_section_from_folder"]
+__all__ = ["robustness_figures", "robustness_section", "robustness_section_from_folder", "robustness_html"]
 
 _UNITS = {"max_e_last": "rad", "rms_e_last": "rad", "rms_e": "rad", "max_abs_e": "rad",
           "rms_tau": "N m", "max_tau": "N m", "fsnn_friction_rmse_last": "N m",
@@ -45,7 +45,7 @@ def _heatmaps(summary: Any, prefix: str) -> Figure | None:
               ("fraction_meets_spec", "fraction meeting the spec", "", (0.0, 1.0), "RdYlGn"),
               ("median_target", f"median {summary.target} [{_UNITS.get(summary.target, '')}]", "", None,
                "viridis")]
-    with matplotlib.rc_context(_rc()):  # type: ignore[arg-type]
+    with matplotlib.rc_context(rc()):  # type: ignore[arg-type]
         fig, axes = _new(7.6, 2.6, ncols=3)
         for ax, (key, title, _unit, lim, cmap) in zip(axes, panels):
             z = np.ma.masked_invalid(np.asarray(hm[key], dtype=float))
@@ -53,9 +53,9 @@ def _heatmaps(summary: Any, prefix: str) -> Figure | None:
                                           float(z.max()) if z.count() else 1.0)
             m = ax.pcolormesh(xe, ye, z, cmap=cmap, vmin=vmin, vmax=vmax if vmax > vmin else vmin + 1e-12,
                               shading="flat")
-            ax.set_title(_plain(title))
-            ax.set_xlabel(_plain(hm["x"]))
-            ax.set_ylabel(_plain(hm["y"]))
+            ax.set_title(plain(title))
+            ax.set_xlabel(plain(hm["x"]))
+            ax.set_ylabel(plain(hm["y"]))
             ax.grid(False)
             fig.colorbar(m, ax=ax, fraction=0.08, pad=0.03)
         cap = (f"Sweep {summary.name}: over {hm['x']} and {hm['y']} ({summary.n_runs} runs), the "
@@ -81,7 +81,7 @@ def _histograms(summary: Any, runs: Any, prefix: str) -> Figure | None:
     ratio = ratio[np.isfinite(ratio)]
     if tgt.size == 0:
         return None
-    with matplotlib.rc_context(_rc()):  # type: ignore[arg-type]
+    with matplotlib.rc_context(rc()):  # type: ignore[arg-type]
         fig, axes = _new(7.2, 2.4, ncols=2)
         ax = axes[0]
         ax.hist(tgt, bins=min(50, max(5, int(math.sqrt(tgt.size)))), color="#1f5fa8", alpha=0.85)
@@ -92,7 +92,7 @@ def _histograms(summary: Any, runs: Any, prefix: str) -> Figure | None:
         if eb.size and summary.target in ("max_e_last", "max_abs_e"):
             ax.axvline(float(np.median(eb)), color="#2a9d8f", lw=1.2, ls="--",
                        label=f"computed e_bound (median) = {float(np.median(eb)):.3g}")
-        ax.set_xlabel(_plain(f"{summary.target} [{_UNITS.get(summary.target, '')}]"))
+        ax.set_xlabel(plain(f"{summary.target} [{_UNITS.get(summary.target, '')}]"))
         ax.set_ylabel("runs")
         if ax.get_legend_handles_labels()[0]:
             ax.legend(loc="upper right")
@@ -148,8 +148,70 @@ def _pct(v: float) -> str:
     return "n/a" if not math.isfinite(v) else f"{100 * v:.1f} %"
 
 
+def _rows(s: Any) -> list[dict[str, Any]]:
+    """The headline figures as rows ``{"quantity", "value", "unit"}``."""
+    return [
+        {"quantity": "runs", "value": s.n_runs, "unit": ""},
+        {"quantity": "diverged", "value": s.n_diverged, "unit": "runs"},
+        {"quantity": "meeting the spec", "value": s.fraction_meeting_spec, "unit": "fraction"},
+        {"quantity": "inside the computed bound on |r|", "value": s.fraction_bound_held, "unit": "fraction"},
+        {"quantity": "inside the realised bound on |r|", "value": s.fraction_realised_bound_held,
+         "unit": "fraction"},
+        {"quantity": "computed e_bound meets e_max", "value": s.fraction_design_meets_spec,
+         "unit": "fraction"},
+        {"quantity": f"median {s.target}", "value": s.target_quantiles["median"],
+         "unit": _UNITS.get(s.target, "")},
+        {"quantity": f"95th percentile {s.target}", "value": s.target_quantiles["p95"],
+         "unit": _UNITS.get(s.target, "")},
+        {"quantity": f"worst {s.target}", "value": s.target_quantiles["max"], "unit": _UNITS.get(s.target, "")},
+    ]
+
+
+def robustness_html(summary: Any, figures: list[dict[str, Any]]) -> str:
+    """The section's HTML: escaped text, the tables and the given figures.
+
+    Parameters
+    ----------
+    summary : RobustnessSummary
+    figures : list of dict
+        ``{"id", "svg" (Markup), "caption"}`` of the rendered :func:`robustness_figures`.
+
+    Returns
+    -------
+    str
+    """
+    from .base import render_fragment
+
+    s = summary
+    rows = _rows(s)
+    spec = []
+    if math.isfinite(s.e_max):
+        spec.append(f"max |e| after learning <= {s.e_max:g} rad")
+    if math.isfinite(s.rms_e_max):
+        spec.append(f"RMS e after learning <= {s.rms_e_max:g} rad")
+    intro = (f"Sweep {s.name}: {s.n_runs} closed loops over " + ", ".join(s.parameters) + ". "
+             + "Spec: " + (" and ".join(spec) or "no divergence") + ". "
+             + f"{_pct(s.fraction_meeting_spec)} of the runs meet it; {s.n_diverged} diverged; "
+             + "the simulated sup |r| after learning stayed inside the computed Lyapunov bound in "
+             + f"{_pct(s.fraction_bound_held)} of the runs.")
+    reg = s.region
+    return render_fragment(
+        "robustness.html.j2", intro=intro, target=s.target, parameters=list(s.parameters),
+        summary_rows=[(r["quantity"], _pct(r["value"]) if r["unit"] == "fraction" else _fmt(r["value"]),
+                       "" if r["unit"] == "fraction" else r["unit"]) for r in rows],
+        region_rows=[(label, reg[key]["inside_bound"], reg[key]["outside_bound"], reg[key]["meets_spec"],
+                      reg[key]["misses_spec"])
+                     for key, label in (("design_ok", "computed e_bound meets e_max"),
+                                        ("design_not_ok", "computed e_bound misses e_max"))],
+        sensitivity_rows=[(r["parameter"], _fmt(r["spearman"])) for r in s.sensitivity],
+        worst_rows=[(str(w["run"]), *(_fmt(w[k]) for k in s.parameters), _fmt(w["target"]),
+                     _fmt(w["sup_r_last"]), _fmt(w["r_bound"]), w["status"]) for w in s.worst],
+        figures=figures,
+    )
+
+
 def robustness_section(summary: Any, runs: Any = None, *, prefix: str = "fig-robustness") -> dict[str, Any]:
-    """The report's robustness section.
+    """The report's robustness section (:func:`robustness_figures` and :func:`robustness_html`).
 
     Parameters
     ----------
@@ -168,50 +230,10 @@ def robustness_section(summary: Any, runs: Any = None, *, prefix: str = "fig-rob
     """
     from markupsafe import Markup
 
-    from .render import _render_fragment
-
-    s = summary
-    rows = [
-        {"quantity": "runs", "value": s.n_runs, "unit": ""},
-        {"quantity": "diverged", "value": s.n_diverged, "unit": "runs"},
-        {"quantity": "meeting the spec", "value": s.fraction_meeting_spec, "unit": "fraction"},
-        {"quantity": "inside the computed bound on |r|", "value": s.fraction_bound_held, "unit": "fraction"},
-        {"quantity": "inside the realised bound on |r|", "value": s.fraction_realised_bound_held,
-         "unit": "fraction"},
-        {"quantity": "computed e_bound meets e_max", "value": s.fraction_design_meets_spec,
-         "unit": "fraction"},
-        {"quantity": f"median {s.target}", "value": s.target_quantiles["median"],
-         "unit": _UNITS.get(s.target, "")},
-        {"quantity": f"95th percentile {s.target}", "value": s.target_quantiles["p95"],
-         "unit": _UNITS.get(s.target, "")},
-        {"quantity": f"worst {s.target}", "value": s.target_quantiles["max"], "unit": _UNITS.get(s.target, "")},
-    ]
-    spec = []
-    if math.isfinite(s.e_max):
-        spec.append(f"max |e| after learning <= {s.e_max:g} rad")
-    if math.isfinite(s.rms_e_max):
-        spec.append(f"RMS e after learning <= {s.rms_e_max:g} rad")
-    intro = (f"Sweep {s.name}: {s.n_runs} closed loops over " + ", ".join(s.parameters) + ". "
-             + "Spec: " + (" and ".join(spec) or "no divergence") + ". "
-             + f"{_pct(s.fraction_meeting_spec)} of the runs meet it; {s.n_diverged} diverged; "
-             + "the simulated sup |r| after learning stayed inside the computed Lyapunov bound in "
-             + f"{_pct(s.fraction_bound_held)} of the runs.")
-    reg = s.region
-    html = _render_fragment(
-        "robustness.html.j2", intro=intro, target=s.target, parameters=list(s.parameters),
-        summary_rows=[(r["quantity"], _pct(r["value"]) if r["unit"] == "fraction" else _fmt(r["value"]),
-                       "" if r["unit"] == "fraction" else r["unit"]) for r in rows],
-        region_rows=[(label, reg[key]["inside_bound"], reg[key]["outside_bound"], reg[key]["meets_spec"],
-                      reg[key]["misses_spec"])
-                     for key, label in (("design_ok", "computed e_bound meets e_max"),
-                                        ("design_not_ok", "computed e_bound misses e_max"))],
-        sensitivity_rows=[(r["parameter"], _fmt(r["spearman"])) for r in s.sensitivity],
-        worst_rows=[(str(w["run"]), *(_fmt(w[k]) for k in s.parameters), _fmt(w["target"]),
-                     _fmt(w["sup_r_last"]), _fmt(w["r_bound"]), w["status"]) for w in s.worst],
-        figures=[{"id": f.id, "svg": Markup(f.svg), "caption": f.caption}
-                 for f in robustness_figures(s, runs, prefix=prefix)],
-    )
-    return {"title": f"Robustness: sweep {s.name}", "html": html, "table": rows}
+    figs = [{"id": f.id, "svg": Markup(f.svg), "caption": f.caption}
+            for f in robustness_figures(summary, runs, prefix=prefix)]
+    return {"title": f"Robustness: sweep {summary.name}", "html": robustness_html(summary, figs),
+            "table": _rows(summary)}
 
 
 def robustness_section_from_folder(folder: Any, *, prefix: str = "fig-robustness") -> dict[str, Any]:

@@ -210,6 +210,14 @@ class Study:
         Warnings raised while the study ran (ill-conditioning, sampling), one line each.
     ident : IdentPart or None
         Residual analysis and simulation error of the fit.
+    machine : MachineStudy or None
+        The recipe's ``[machine]`` replay and twin runs on the fitted model (their checks
+        are in ``verdict_rows``).
+    hunting : HuntingStudy or None
+        The recipe's ``[hunting]`` loop simulated past its transient, with the predictions.
+    robustness : tuple or None
+        ``(RobustnessSummary, runs table)`` of the ``[robustness]`` sweep folder (read, not
+        rerun).
     """
 
     recipe: Recipe
@@ -225,6 +233,9 @@ class Study:
     seconds: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     ident: IdentPart | None = None
+    machine: Any = None
+    hunting: Any = None
+    robustness: Any = None
 
     @property
     def units(self) -> dict[str, str]:
@@ -733,7 +744,7 @@ def replay_fit(scenario: Any) -> tuple[float, str]:
 def _replay_fit(recipe: Recipe, fp: FitPart) -> tuple[float, str]:
     """:func:`replay_fit` of ``[verdict].replay`` with the fitted model as the plant."""
     from ..errors import ModelFileError, ParameterError
-    from .machine import _load
+    from .machine import scenario_on_model
 
     path = recipe.verdict.replay
     assert path is not None
@@ -741,7 +752,7 @@ def _replay_fit(recipe: Recipe, fp: FitPart) -> tuple[float, str]:
         mf = Path(tmp) / "fitted_model.json"
         fp.result.save(mf)
         try:
-            sc = _load(path, mf)
+            sc = scenario_on_model(path, mf)
         except (ConfigError, ModelFileError, ParameterError) as exc:
             return math.nan, f"replay of {path.name} on the fitted model: cannot be built: {exc}"
         return replay_fit(sc)
@@ -969,10 +980,24 @@ def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Stu
     study = Study(recipe=recipe, fit=fp, baselines=baselines, lr_rows=lr, eps=eps, gains=gc,
                   runs=runs, verdict_rows=rows, passed=all(r.passed for r in rows), provenance=prov,
                   seconds=seconds, ident=ident)
-    if getattr(recipe, "machine_replay", None) or getattr(recipe, "machine_twin", None):
+    if recipe.machine_replay or recipe.machine_twin:
         # the identified machine in closed loop: its checks join the verdict
-        from .machine import machine_rows, machine_section_of_study
+        from .machine import machine_rows, machine_study_of
 
-        study.verdict_rows = rows + machine_rows(machine_section_of_study(study))
-        study.passed = all(r.passed for r in study.verdict_rows)
+        t1 = time.perf_counter()
+        study.machine = machine_study_of(recipe, fp.result)
+        seconds["machine"] = time.perf_counter() - t1
+        study.verdict_rows = rows + machine_rows(study.machine.section)
+    if recipe.hunting_scenario is not None:
+        from ..sim import load_scenario
+        from .hunting import hunting_study
+
+        t1 = time.perf_counter()
+        study.hunting = hunting_study(load_scenario(recipe.hunting_scenario), model_file=recipe.hunting_model)
+        seconds["hunting"] = time.perf_counter() - t1
+    if recipe.robustness_sweep is not None:
+        from ..sweep import read_runs, read_summary
+
+        study.robustness = (read_summary(recipe.robustness_sweep), read_runs(recipe.robustness_sweep))
+    study.passed = all(r.passed for r in study.verdict_rows)
     return study
