@@ -46,6 +46,24 @@ def test_the_hunting_figures_and_html_do_not_simulate(monkeypatch):
     assert "<svg" in html and "does not agree" in html
 
 
+def test_hunting_rows_join_the_verdict_where_asked_and_can_say_no():
+    from fsnn_toolbox.report.hunting import hunting_rows, hunting_study
+
+    hs = hunting_study(load_scenario("hunting_lugre_pid"))
+    amp = hs.check.simulation.amplitude
+    assert hunting_rows(hs) == []  # the recipe asks nothing: a section only
+    yes, = hunting_rows(hs, expect="hunting")
+    assert yes.name == "hunting" and yes.passed and yes.value == 1.0 and "hunts" in yes.detail
+    no, = hunting_rows(hs, expect="no_hunting")
+    assert not no.passed and no.relation == "<="
+    ok, bad = (hunting_rows(hs, max_amplitude=m)[0] for m in (2 * amp, 0.5 * amp))
+    assert ok.passed and not bad.passed and bad.value == pytest.approx(amp)
+    quiet = hunting_study(load_scenario("hunting_lugre_pid").with_overrides({"controller.ki": 0.0}))
+    q_no, q_amp = hunting_rows(quiet, expect="no_hunting", max_amplitude=1e-9)
+    assert q_no.passed and q_amp.passed and q_amp.value == 0.0
+    assert not hunting_rows(quiet, expect="hunting")[0].passed
+
+
 def test_recipe_hunting_key_is_checked(tmp_path: Path):
     p = tmp_path / "r.toml"
     p.write_text(QUICK + '\n[hunting]\nscenario = "nowhere_scenario"\n')
@@ -57,14 +75,26 @@ def test_recipe_hunting_key_is_checked(tmp_path: Path):
     p.write_text(QUICK + '\n[hunting]\nscenario = "hunting_lugre_pid"\nspeed = 1\n')
     with pytest.raises(ConfigError, match="speed"):
         load_recipe(p)
+    p.write_text(QUICK + '\n[hunting]\nscenario = "hunting_lugre_pid"\nexpect = "sometimes"\n')
+    with pytest.raises(ConfigError, match=r"\[hunting\]\.expect"):
+        load_recipe(p)
+    p.write_text(QUICK + '\n[hunting]\nscenario = "hunting_lugre_pid"\nmax_amplitude = -1\n')
+    with pytest.raises(ConfigError, match=r"\[hunting\]\.max_amplitude"):
+        load_recipe(p)
+    p.write_text(QUICK + '\n[hunting]\nscenario = "hunting_lugre_pid"\nexpect = "hunting"\nmax_amplitude = 0.1\n')
+    r = load_recipe(p)
+    assert (r.hunting_expect, r.hunting_max_amplitude) == ("hunting", 0.1)
 
 
 @pytest.mark.slow
 def test_report_with_a_hunting_section(tmp_path: Path):
     text = QUICK.split("[[closed_loop.run]]")[0] + '[[closed_loop.run]]\nscenario = "paper_pd"\n'
     p = tmp_path / "r.toml"
-    p.write_text(text + '\n[hunting]\nscenario = "hunting_lugre_pid"\n')
+    p.write_text(text + '\n[hunting]\nscenario = "hunting_lugre_pid"\nexpect = "no_hunting"\n')
     out = build_report(p, out_dir=tmp_path / "out", formats=("html",))
     assert out.html is not None
     html = out.html.read_text()
     assert 'id="hunting"' in html and "Hunting: hunting_lugre_pid" in html
+    row = next(r for r in out.study.verdict_rows if r.name == "hunting")
+    assert not row.passed and out.study.verdict == "FAIL"  # it hunts: the expectation says no
+    assert sum(f.section == "hunting" for f in out.figures) == 1

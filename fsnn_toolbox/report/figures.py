@@ -444,14 +444,24 @@ def _closed_loop(b: _Builder, s: Study) -> None:
             _run_figs(b, s, i, rp)
 
 
-def make_figures(study: Study, *, progress: Callable[[str], None] | None = None) -> list[Figure]:
-    """Render every figure of the report.
+#: what :func:`make_figures` draws, in the report's order
+PARTS = ("data", "fit", "gains", "closed loop", "sections")
+
+
+def make_figures(study: Study, *, progress: Callable[[str], None] | None = None,
+                 parts: tuple[str, ...] = PARTS) -> list[Figure]:
+    """Render every figure of the report (or some of its parts).
 
     Parameters
     ----------
     study : Study
     progress : callable, optional
         Called with one line per section.
+    parts : tuple of str
+        Among :data:`PARTS`: ``data``, ``fit`` (with the residual analysis and the
+        simulation error), ``gains``, ``closed loop`` and ``sections`` (robustness,
+        machine, hunting); the first three need only the fit, so they can be drawn while the
+        closed loops run.
 
     Returns
     -------
@@ -460,33 +470,40 @@ def make_figures(study: Study, *, progress: Callable[[str], None] | None = None)
     """
     import matplotlib
 
+    bad = set(parts) - set(PARTS)
+    if bad:
+        raise ValueError(f"make_figures: unknown parts {sorted(bad)}; choose among {PARTS}")
     # no pyplot: Figure objects render through the SVG backend (Agg for rasterised parts),
     # whatever backend the caller's session uses
     b = _Builder()
     with matplotlib.rc_context(rc()):  # type: ignore[arg-type]
         for name, fn in (("data", _data), ("fit", _fit), ("gains", _gains),
                          ("closed loop", _closed_loop)):
+            if name not in parts:
+                continue
             n0 = len(b.figures)
             fn(b, study)
-            if progress:
-                progress(f"figures: {name} ({len(b.figures) - n0})")
             if name == "fit":  # residual analysis and simulation error, after the fit's
                 from .ident_figures import report_figures
 
                 for fig_id, section, caption, mfig in report_figures(study, max_points=MAX_POINTS):
                     b.add(mfig, fig_id, section, caption)
-        # the sections after the closed loop, in the report's order
-        if study.robustness is not None:
-            from .robustness import robustness_figures
+            if progress:
+                progress(f"figures: {name} ({len(b.figures) - n0})")
+        if "sections" in parts:  # the sections after the closed loop, in the report's order
+            n0 = len(b.figures)
+            if study.robustness is not None:
+                from .robustness import robustness_figures
 
-            b.figures += robustness_figures(*study.robustness)
-        if study.machine is not None:
-            from .machine import machine_figures
+                b.figures += robustness_figures(*study.robustness)
+            if study.machine is not None:
+                from .machine import machine_figures
 
-            b.figures += machine_figures(study.machine)
-        if study.hunting is not None:
-            from .hunting import hunting_figures
+                b.figures += machine_figures(study.machine)
+            if study.hunting is not None:
+                from .hunting import hunting_figures
 
-            b.figures += hunting_figures(study.hunting)
+                b.figures += hunting_figures(study.hunting)
+            if progress and len(b.figures) > n0:
+                progress(f"figures: sections ({len(b.figures) - n0})")
     return b.figures
-

@@ -15,7 +15,7 @@ from typing import Any
 
 from .base import Figure, decimate, fmt_text, plain, rc, svg_from_figure
 
-__all__ = ["hunting_section", "hunting_study", "hunting_figures", "hunting_html", "HuntingStudy"]
+__all__ = ["hunting_section", "hunting_study", "hunting_figures", "hunting_html", "hunting_rows", "HuntingStudy"]
 
 _fmt = fmt_text
 
@@ -105,6 +105,56 @@ def hunting_study(scenario: Any, *, model_file: Any = None) -> HuntingStudy:
     chk.df_agrees = (None if chk.df_prediction is None
                      else df_agrees(chk.df_prediction, hr.hunting, hr.amplitude, hr.period_s))
     return HuntingStudy(scenario, chk, res)
+
+
+def hunting_rows(hs: HuntingStudy, *, expect: str | None = None,
+                 max_amplitude: float | None = None) -> list[Any]:
+    """The verdict rows of a hunting study, when the recipe asks for them.
+
+    * ``hunting``: the simulated loop hunts (``expect = "hunting"``) or does not
+      (``"no_hunting"``): value 1 or 0 against the expected 1 or 0;
+    * ``hunting_amplitude``: the simulated hunting's amplitude (0 without hunting) is at
+      most ``max_amplitude``.
+
+    Parameters
+    ----------
+    hs : HuntingStudy
+    expect : {"hunting", "no_hunting"}, optional
+    max_amplitude : float, optional
+        In the unit of the loop's position.
+
+    Returns
+    -------
+    list of VerdictRow
+        Empty when neither is given.
+    """
+    import math
+
+    from .verdict import VerdictRow
+
+    hr, chk = hs.check.simulation, hs.check
+    name = hs.scenario.name
+    preds = (f"the describing function {'predicts no limit cycle' if not chk.df_prediction else 'predicts one'}"
+             if chk.df_prediction is not None else "no describing-function prediction")
+    sw = chk.switch_model
+    preds += "; " + ("no switch-model prediction" if sw is None else
+                     f"the switch model predicts {'hunting' if sw.hunting else 'no hunting'}")
+    out: list[Any] = []
+    if expect is not None:
+        want = expect == "hunting"
+        out.append(VerdictRow(
+            "closed loop", "hunting", float(bool(hr.hunting)), float(want), "", bool(hr.hunting) == want,
+            f"the loop {name} simulated past its transient {'hunts' if hr.hunting else 'does not hunt'} "
+            f"({hr.reason}); the recipe expects {'hunting' if want else 'none'} ([hunting].expect); {preds}",
+            ">=" if want else "<="))
+    if max_amplitude is not None:
+        amp = (float(hr.amplitude) if hr.amplitude is not None else math.nan) if hr.hunting else 0.0
+        out.append(VerdictRow(
+            "closed loop", "hunting_amplitude", amp, float(max_amplitude), "", math.isfinite(amp)
+            and amp <= max_amplitude,
+            f"amplitude of the simulated hunting of {name} past its transient (0: no hunting) "
+            "<= [hunting].max_amplitude"))
+    return out
 
 
 def hunting_figures(hs: HuntingStudy, prefix: str = "fig-hunting") -> list[Figure]:

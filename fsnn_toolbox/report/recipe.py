@@ -329,6 +329,11 @@ class Recipe:
         the describing-function and switch-model predictions) becomes a section.
     hunting_model : Path or None
         ``[hunting] model``: a fitted model file whose static band feeds those predictions.
+    hunting_expect : {"hunting", "no_hunting"} or None
+        ``[hunting] expect``: a verdict row checks the simulated loop hunts (or does not).
+    hunting_max_amplitude : float or None
+        ``[hunting] max_amplitude``: a verdict row checks the simulated hunting's amplitude
+        (0 when it does not hunt) is at most this (the unit of ``q``).
     machine_replay, machine_twin : list of (label, Path)
         ``[machine] replay`` / ``twin``: scenario files of the replay of the logged loop and
         of the compensation study on the identified twin (:mod:`~fsnn_toolbox.report.machine`;
@@ -353,6 +358,8 @@ class Recipe:
     verdict: VerdictSpec = field(default_factory=VerdictSpec)
     hunting_scenario: str | None = None
     hunting_model: Path | None = None
+    hunting_expect: str | None = None
+    hunting_max_amplitude: float | None = None
     machine_replay: list[tuple[str, Path]] = field(default_factory=list)
     machine_twin: list[tuple[str, Path]] = field(default_factory=list)
 
@@ -587,6 +594,8 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
                   data=data, fit=fit, checks=checks, closed_loop=closed, source=src_path,
                   sha256=sha256, robustness_sweep=sweep_dir, verdict=verdict,
                   hunting_scenario=hunt_sc, hunting_model=hunt_model,
+                  hunting_expect=doc.hunting.expect if doc.hunting is not None else None,
+                  hunting_max_amplitude=doc.hunting.max_amplitude if doc.hunting is not None else None,
                   machine_replay=machine["replay"], machine_twin=machine["twin"])
 
 

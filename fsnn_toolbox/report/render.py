@@ -248,11 +248,20 @@ def build_report(
     if out.exists() and not out.is_dir():
         raise ParameterError(f"--out {out}: exists and is not a folder")
     seconds: dict[str, float] = {}
-    study = run_study(rec, progress=say, command=command)
-    seconds["study"] = time.perf_counter() - t0
+    early: list[Any] = []
+    drawn = [0.0]
+
+    def fit_figures(partial: Any) -> None:
+        # drawn while the closed loops run in the study's other threads
+        t = time.perf_counter()
+        early.extend(make_figures(partial, progress=say, parts=("data", "fit", "gains")))
+        drawn[0] = time.perf_counter() - t
+
+    study = run_study(rec, progress=say, command=command, on_fit=fit_figures)
+    seconds["study"] = time.perf_counter() - t0 - drawn[0]
     t1 = time.perf_counter()
-    figures = make_figures(study, progress=say)
-    seconds["figures"] = time.perf_counter() - t1
+    figures = early + make_figures(study, progress=say, parts=("closed loop", "sections"))
+    seconds["figures"] = time.perf_counter() - t1 + drawn[0]
     t1 = time.perf_counter()
     html = render_html(study, figures)
     seconds["html"] = time.perf_counter() - t1

@@ -174,10 +174,14 @@ class RobustnessTable(Table):
 
 
 class HuntingTable(Table):
-    """``[hunting]``: a loop with integral action, and the fitted model of its band."""
+    """``[hunting]``: a loop with integral action, the fitted model of its band, and what the
+    verdict expects of the simulated loop (``expect``, ``max_amplitude``; none: a section only)."""
 
     scenario: Annotated[str, Field(pattern=r"\S", description="a non-empty string")]
     model: Str = None
+    expect: Literal["hunting", "no_hunting"] | None = Field(
+        None, description='"hunting" or "no_hunting": the verdict checks the simulated loop does so')
+    max_amplitude: Pos = None
 
 
 _TomlFiles = Annotated[list[Annotated[str, Field(pattern=r"\.toml$")]] | None, Field(

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import platform
 import sys
 import tempfile
@@ -604,71 +605,78 @@ def _settle_s(summary: dict[str, Any]) -> float:
 
 
 def _closed_loop(recipe: Recipe, progress: Callable[[str], None]) -> list[RunPart]:
+    """Every ``[[closed_loop.run]]``, one after the other, in the recipe's order."""
+    n = len(recipe.closed_loop.runs)
+    out = []
+    for i in range(n):
+        out.append(_closed_loop_run(recipe, i))
+        progress(f"closed loop {i + 1}/{n}: {out[-1].label} ({out[-1].result.status})")
+    return out
+
+
+def _closed_loop_run(recipe: Recipe, i: int) -> RunPart:
     from ..sim import load_scenario, simulate
 
     cl = recipe.closed_loop
-    out = []
-    for i, spec in enumerate(cl.runs):
-        key = f"[closed_loop.run.{i}]"
-        try:
-            sc = load_scenario(spec.scenario)
-            ov = dict(spec.overrides)
-            if cl.duration is not None:
-                ov["time.duration"] = cl.duration
-                for w in ("first_window", "last_window"):
-                    ov[f"metrics.{w}"] = min(float(sc.metrics[w]), cl.duration / 2)
-            if ov:
-                sc = sc.with_overrides(ov)
-        except ConfigError as exc:
-            raise ConfigError(f"{recipe.source}: {key}: {exc}") from None
-        res = simulate(sc, log_weights=True, raise_on_failure=False)
-        t = res.t
-        last_w = float(sc.metrics["last_window"])
-        last = t >= t[-1] - last_w - 1e-9 if t.size else t.astype(bool)
-        e, tau = res["e"], res["tau"]
-        kind = sc.controller.kind
-        adaptive = kind in ("pd_fsnn", "regressor", "exact")
-        m = res.summary  # the sim stage's metrics, over its first and last windows
-        metrics = {
-            "rms_e_first": m["rms_e_first"], "rms_e_last": m["rms_e_last"],
-            # not in the summary: the largest |e| and the torque over the last window
-            "max_e_last": float(np.max(np.abs(e[last]))) if np.any(last) else math.nan,
-            "max_e": m["max_abs_e"] if t.size else math.nan,
-            "rms_tau": _rms(tau), "rms_tau_last": _rms(tau[last]),
-            "fric_rmse_last": m["fsnn_friction_rmse_last"] if adaptive else math.nan,
-            # the sim stage's settle time (None there when not converged): NaN in the table
-            "settle_s": _settle_s(res.summary),
-            "last_window": last_w,
-            "duration": float(t[-1]) if t.size else 0.0,
-        }
-        part = RunPart(label=spec.label or sc.name, result=res, kind=kind,
-                       n_neurons=res.basis.n_neurons if res.basis is not None else None,
-                       metrics=metrics)
-        if res.basis is not None and res.weights_history is not None and res.status == "ok":
-            window = min(cl.window, float(t[-1]))
-            if cl.window > float(t[-1]) + 1e-9:
-                warnings.warn(f"closed_loop.window = {cl.window:g} s is longer than run {part.label!r} "
-                              f"({float(t[-1]):g} s): the whole run is used", FSNNWarning, stacklevel=2)
-            sel = t >= t[-1] - window - 1e-9
-            X = _run_inputs(res, tuple(sc.controller.inputs))[sel]
-            phi = res.basis.evaluate(X)
-            v = res["q_dot"][sel]
-            for tk in cl.moments:
-                if tk > t[-1] + 1e-9:
-                    warnings.warn(f"closed_loop.moments: {tk:g} s is after the end of run "
-                                  f"{part.label!r} ({float(t[-1]):g} s); not plotted", FSNNWarning,
-                                  stacklevel=2)
-                    continue
-                k = int(np.argmin(np.abs(t - tk)))
-                # in time order: with two inputs the frozen network is not a function of
-                # velocity alone (it traces a loop over one period)
-                part.moments.append((float(t[k]), v, phi @ res.weights_history[k]))
-            part.window = (float(t[-1] - window), float(t[-1]))
-            if kind == "pd_fsnn":
-                metrics["eps_network"] = _network_eps(phi, res["friction"][sel])
-        out.append(part)
-        progress(f"closed loop {i + 1}/{len(cl.runs)}: {part.label} ({res.status})")
-    return out
+    spec = cl.runs[i]
+    key = f"[closed_loop.run.{i}]"
+    try:
+        sc = load_scenario(spec.scenario)
+        ov = dict(spec.overrides)
+        if cl.duration is not None:
+            ov["time.duration"] = cl.duration
+            for w in ("first_window", "last_window"):
+                ov[f"metrics.{w}"] = min(float(sc.metrics[w]), cl.duration / 2)
+        if ov:
+            sc = sc.with_overrides(ov)
+    except ConfigError as exc:
+        raise ConfigError(f"{recipe.source}: {key}: {exc}") from None
+    res = simulate(sc, log_weights=True, raise_on_failure=False)
+    t = res.t
+    last_w = float(sc.metrics["last_window"])
+    last = t >= t[-1] - last_w - 1e-9 if t.size else t.astype(bool)
+    e, tau = res["e"], res["tau"]
+    kind = sc.controller.kind
+    adaptive = kind in ("pd_fsnn", "regressor", "exact")
+    m = res.summary  # the sim stage's metrics, over its first and last windows
+    metrics = {
+        "rms_e_first": m["rms_e_first"], "rms_e_last": m["rms_e_last"],
+        # not in the summary: the largest |e| and the torque over the last window
+        "max_e_last": float(np.max(np.abs(e[last]))) if np.any(last) else math.nan,
+        "max_e": m["max_abs_e"] if t.size else math.nan,
+        "rms_tau": _rms(tau), "rms_tau_last": _rms(tau[last]),
+        "fric_rmse_last": m["fsnn_friction_rmse_last"] if adaptive else math.nan,
+        # the sim stage's settle time (None there when not converged): NaN in the table
+        "settle_s": _settle_s(res.summary),
+        "last_window": last_w,
+        "duration": float(t[-1]) if t.size else 0.0,
+    }
+    part = RunPart(label=spec.label or sc.name, result=res, kind=kind,
+                   n_neurons=res.basis.n_neurons if res.basis is not None else None,
+                   metrics=metrics)
+    if res.basis is not None and res.weights_history is not None and res.status == "ok":
+        window = min(cl.window, float(t[-1]))
+        if cl.window > float(t[-1]) + 1e-9:
+            warnings.warn(f"closed_loop.window = {cl.window:g} s is longer than run {part.label!r} "
+                          f"({float(t[-1]):g} s): the whole run is used", FSNNWarning, stacklevel=2)
+        sel = t >= t[-1] - window - 1e-9
+        X = _run_inputs(res, tuple(sc.controller.inputs))[sel]
+        phi = res.basis.evaluate(X)
+        v = res["q_dot"][sel]
+        for tk in cl.moments:
+            if tk > t[-1] + 1e-9:
+                warnings.warn(f"closed_loop.moments: {tk:g} s is after the end of run "
+                              f"{part.label!r} ({float(t[-1]):g} s); not plotted", FSNNWarning,
+                              stacklevel=2)
+                continue
+            k = int(np.argmin(np.abs(t - tk)))
+            # in time order: with two inputs the frozen network is not a function of
+            # velocity alone (it traces a loop over one period)
+            part.moments.append((float(t[k]), v, phi @ res.weights_history[k]))
+        part.window = (float(t[-1] - window), float(t[-1]))
+        if kind == "pd_fsnn":
+            metrics["eps_network"] = _network_eps(phi, res["friction"][sel])
+    return part
 
 
 def _network_eps(phi: np.ndarray, friction: np.ndarray) -> float:
@@ -860,8 +868,9 @@ def identification_evidence(recipe: Recipe, fp: FitPart, ident: IdentPart | None
 
 
 def _verdict(recipe: Recipe, fp: FitPart, study_gc: Any, runs: list[RunPart],
-             ident: IdentPart | None = None) -> list[VerdictRow]:
-    rows = identification_rows(recipe, fp, identification_evidence(recipe, fp, ident))
+             ident: IdentPart | None = None, evidence: dict[str, Any] | None = None) -> list[VerdictRow]:
+    ev = evidence if evidence is not None else identification_evidence(recipe, fp, ident)
+    rows = identification_rows(recipe, fp, ev)
     from ..data.units import translate_units
 
     ax = fp.axis
@@ -876,7 +885,7 @@ def _verdict(recipe: Recipe, fp: FitPart, study_gc: Any, runs: list[RunPart],
 
 
 def run_study(recipe: Recipe, *, progress: Callable[[str], None] | None = None,
-              command: str | None = None) -> Study:
+              command: str | None = None, on_fit: Callable[[Study], None] | None = None) -> Study:
     """Run everything a recipe asks for.
 
     Parameters
@@ -887,6 +896,11 @@ def run_study(recipe: Recipe, *, progress: Callable[[str], None] | None = None,
         Called with one line of text per finished section.
     command : str, optional
         The command line recorded in the reproducibility section (default ``sys.argv``).
+    on_fit : callable, optional
+        Called in this thread with the study so far (the fit, its baselines, residual
+        analysis and gain checks; no closed-loop runs, no verdict yet) while the closed loops
+        still run in other threads: :func:`~fsnn_toolbox.report.build_report` draws the fit's
+        figures there.
 
     Returns
     -------
@@ -900,7 +914,7 @@ def run_study(recipe: Recipe, *, progress: Callable[[str], None] | None = None,
     say = progress or (lambda _msg: None)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        study = _run(recipe, say, command)
+        study = _run(recipe, say, command, on_fit)
     seen: list[str] = []
     for w in caught:
         line = f"{w.category.__name__}: {w.message}"
@@ -911,19 +925,26 @@ def run_study(recipe: Recipe, *, progress: Callable[[str], None] | None = None,
     return study
 
 
-def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Study:
+def _run(recipe: Recipe, say: Callable[[str], None], command: str | None,
+         on_fit: Callable[[Study], None] | None = None) -> Study:
     from concurrent.futures import ThreadPoolExecutor
 
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
-    # the closed-loop runs do not depend on the fit: they run in a second thread (the
-    # numba kernel releases the GIL) while the fit and the design checks run in this one
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="fsnn-closed-loop") as pool:
-        def closed_loop() -> tuple[list[RunPart], float]:
-            t = time.perf_counter()
-            return _closed_loop(recipe, say), time.perf_counter() - t
+    # the closed-loop runs do not depend on the fit: they run in other threads (the numba
+    # kernel releases the GIL) while the fit and the design checks run in this one, one
+    # run per core, so that the cores the fit leaves are used too
+    n = len(recipe.closed_loop.runs)
+    with ThreadPoolExecutor(max_workers=max(1, min(n, os.cpu_count() or 1)),
+                            thread_name_prefix="fsnn-closed-loop") as pool:
+        t_cl = time.perf_counter()
 
-        pending = pool.submit(closed_loop)
+        def one(i: int) -> tuple[RunPart, float]:
+            part = _closed_loop_run(recipe, i)
+            say(f"closed loop {i + 1}/{n}: {part.label} ({part.result.status})")
+            return part, time.perf_counter()
+
+        pending = [pool.submit(one, i) for i in range(n)]
         try:
             with tempfile.TemporaryDirectory(prefix="fsnn-report-") as tmp:
                 fp = _fit(recipe, Path(tmp))
@@ -957,11 +978,22 @@ def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Stu
             say("gain checks: " + ("none (identification only)" if gc is None else
                                    'passed' if gc.passed else 'failed: ' + ', '.join(gc.failed))
                 + f" ({seconds['gains']:.1f} s)")
+            # the identification checks' evidence (the replay of the logged loop simulates)
+            # does not need the closed loops either
+            evidence = identification_evidence(recipe, fp, ident)
+            if on_fit is not None:
+                on_fit(Study(recipe=recipe, fit=fp, baselines=baselines, lr_rows=lr, eps=eps, gains=gc,
+                             runs=[], verdict_rows=[], passed=False, provenance={}, seconds=seconds,
+                             ident=ident))
         except BaseException:
-            pending.cancel()
+            for p in pending:
+                p.cancel()
             raise
-        runs, seconds["closed_loop"] = pending.result()
-    rows = _verdict(recipe, fp, gc, runs, ident)
+        done = [p.result() for p in pending]
+        runs = [part for part, _t in done]
+        # from the start of the study to the last run's end (they overlap the fit)
+        seconds["closed_loop"] = max((t for _p, t in done), default=t_cl) - t_cl
+    rows = _verdict(recipe, fp, gc, runs, ident, evidence)
     prov = {
         "versions": _versions(),
         "platform": f"{platform.system()} {platform.release()} {platform.machine()}",
@@ -990,11 +1022,14 @@ def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Stu
         study.verdict_rows = rows + machine_rows(study.machine.section)
     if recipe.hunting_scenario is not None:
         from ..sim import load_scenario
-        from .hunting import hunting_study
+        from .hunting import hunting_rows, hunting_study
 
         t1 = time.perf_counter()
         study.hunting = hunting_study(load_scenario(recipe.hunting_scenario), model_file=recipe.hunting_model)
         seconds["hunting"] = time.perf_counter() - t1
+        # its checks join the verdict where the recipe asks ([hunting] expect, max_amplitude)
+        study.verdict_rows = study.verdict_rows + hunting_rows(
+            study.hunting, expect=recipe.hunting_expect, max_amplitude=recipe.hunting_max_amplitude)
     if recipe.robustness_sweep is not None:
         from ..sweep import read_runs, read_summary
 
