@@ -7,7 +7,9 @@ Run from the repository root::
 Each job runs twice in a fresh process: first **cold**, with ``NUMBA_CACHE_DIR`` pointing at
 a new empty folder (numba compiles every kernel the command needs, as on a fresh clone),
 then **warm**, with the same folder (numba loads what the first run cached).  The difference
-is the compile time the command costs a new user once.  The jobs:
+is the compile time the command costs a new user once; the compiled variants (one ``.nbc``
+file per jitted function and signature in the cache after the first run) are counted per
+function.  The jobs:
 
 * ``report``: the main job, ``fsnn report reports/brake_wheel.toml`` (exit 0 or 3, the
   verdict, both count as run); its ``--json`` stage timings are printed for the warm run;
@@ -59,6 +61,16 @@ def _run(cmd: list[str], cache: str, ok: tuple[int, ...] = (0,),
     return wall, cpu, proc.stdout
 
 
+def _by_function(variants: list[str]) -> dict[str, int]:
+    """Compiled variants per jitted function (numba names a cache file
+    ``<module>.<function>-<line>.py<ver>.<n>.nbc``)."""
+    out: dict[str, int] = {}
+    for v in variants:
+        name = v.rsplit("/", 1)[-1].split(".py", 1)[0]
+        out[name] = out.get(name, 0) + 1
+    return dict(sorted(out.items(), key=lambda kv: -kv[1]))
+
+
 def _jobs(only: set[str], out: str) -> list[tuple[str, list[str], tuple[int, ...]]]:
     from fsnn_toolbox.sim import builtin_scenarios
 
@@ -99,9 +111,13 @@ def main() -> None:
             label = label0 + tag
             cache = tempfile.mkdtemp(prefix="numba-", dir=tmp)
             cold, cold_cpu, _ = _run(cmd, cache, ok, extra)
+            # what the first run compiled: one .nbc file per compiled variant (signature)
+            variants = sorted(p.relative_to(cache).as_posix() for p in Path(cache).rglob("*.nbc"))
             warm, warm_cpu, stdout = _run(cmd, cache, ok, extra)
             row = {"job": label, "cold_s": cold, "cold_cpu_s": cold_cpu, "warm_s": warm,
-                   "warm_cpu_s": warm_cpu, "compile_s": cold - warm}
+                   "warm_cpu_s": warm_cpu, "compile_s": cold - warm,
+                   "compile_cpu_s": cold_cpu - warm_cpu, "compiled_variants": len(variants),
+                   "variants_by_function": _by_function(variants)}
             if label.startswith("report"):
                 try:
                     row["stages"] = json.loads(stdout).get("timings", {})
@@ -109,7 +125,9 @@ def main() -> None:
                     pass
             rows.append(row)
             print(f"  {label:45s} cold {cold:7.1f} s ({cold_cpu:6.1f} s CPU)   warm {warm:6.1f} s "
-                  f"({warm_cpu:5.1f} s CPU)   first run costs {cold - warm:6.1f} s more", flush=True)
+                  f"({warm_cpu:5.1f} s CPU)   first run costs {cold - warm:6.1f} s more "
+                  f"({cold_cpu - warm_cpu:.1f} s CPU: {len(variants)} compiled variants)", flush=True)
+            print("      compiled: " + ", ".join(f"{k} x{v}" for k, v in row["variants_by_function"].items()))
             if "stages" in row:
                 print("      warm stages (s): " + ", ".join(f"{k} {v:.2f}" for k, v in row["stages"].items()))
             shutil.rmtree(cache, ignore_errors=True)

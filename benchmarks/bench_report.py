@@ -34,15 +34,16 @@ def _fsnn(*args: str) -> list[str]:
 _CPU: list[float] = []
 
 
-def _timed(cmd: list[str]) -> tuple[float, str]:
-    """Wall time of a child process; its CPU time (user + sys) is appended to ``_CPU``."""
+def _timed(cmd: list[str], ok: tuple[int, ...] = (0,)) -> tuple[float, str]:
+    """Wall time of a child process; its CPU time (user + sys) is appended to ``_CPU``.
+    ``ok``: the exit statuses that count as run (``fsnn report`` exits 3 on a FAIL verdict)."""
     r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=600)
     dt = time.perf_counter() - t0
     r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     _CPU.append((r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime))
-    if proc.returncode != 0:
+    if proc.returncode not in ok:
         sys.exit(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stderr}")
     return dt, proc.stdout
 
@@ -55,14 +56,15 @@ def main() -> None:
     args = ap.parse_args()
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} "
           "(timings grow with other work on the machine)")
-    _timed(_fsnn("report", args.recipe, "--out", args.out, "--json", "--quiet"))  # warm caches
+    # exit 3: the report was written, its verdict is FAIL (the recipe's, not the benchmark's)
+    _timed(_fsnn("report", args.recipe, "--out", args.out, "--json", "--quiet"), (0, 3))  # warm caches
     base = []
     for _ in range(args.repeat):
         base.append(_timed(_fsnn("paper", "--no-alternatives", "--json"))[0])
     runs = []
     last: dict = {}
     for i in range(args.repeat):
-        dt, out = _timed(_fsnn("report", args.recipe, "--out", args.out, "--json", "--quiet"))
+        dt, out = _timed(_fsnn("report", args.recipe, "--out", args.out, "--json", "--quiet"), (0, 3))
         last = json.loads(out)
         runs.append(dt)
         t = last["timings"]
