@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 __all__ = ["Figure", "MAX_POINTS", "COLORS", "rc", "plain", "svg_from_figure", "decimate", "thin",
-           "env", "render_fragment", "fmt", "fmt_text"]
+           "env", "render_fragment", "figure_cells", "fmt", "fmt_text"]
 
 #: longest line drawn (points); longer signals are decimated by an envelope (min/max)
 MAX_POINTS = 2400
@@ -187,6 +187,35 @@ def thin(n: int, limit: int = 6000) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------- rendering
+def figure_cells(figures: Any, *, inline_svg: bool = True) -> dict[str, dict[str, Any]]:
+    """What a template shows of each figure: ``id -> {"id", "caption", "section", "svg"}``.
+
+    Parameters
+    ----------
+    figures : iterable of Figure
+    inline_svg : bool
+        ``True``: ``svg`` is the inline ``<svg>`` element (the HTML file); ``False``: an
+        ``<img>`` element with a ``data:image/svg+xml`` URI, the same picture, which
+        WeasyPrint renders several times faster (no CSS cascade over every SVG node).
+
+    Returns
+    -------
+    dict
+        In the figures' order; ``svg`` is ``Markup`` (the only markup inserted unescaped).
+    """
+    import base64
+
+    from markupsafe import Markup, escape
+
+    def body(f: Figure) -> Markup:
+        if inline_svg:
+            return Markup(f.svg)
+        data = base64.b64encode(f.svg.encode("utf-8")).decode("ascii")
+        return Markup(f'<img class="plot" alt="{escape(f.caption)}" src="data:image/svg+xml;base64,{data}">')
+
+    return {f.id: {"id": f.id, "caption": f.caption, "svg": body(f), "section": f.section} for f in figures}
+
+
 def fmt(x: Any, digits: int = 4) -> str:
     """A number for a table: ``digits`` significant figures, ``–`` for NaN/None, ``∞``.
 

@@ -233,9 +233,9 @@ def hunting_section(scenario: Any, *, model_file: Any = None, prefix: str = "fig
         escaped text, the table and the inline SVG figure; ``check`` is
         :meth:`HuntingCheck.to_dict`.
     """
-    from markupsafe import Markup
+    from .base import figure_cells
 
     hs = hunting_study(scenario, model_file=model_file)
-    figs = {f.id: {"id": f.id, "svg": Markup(f.svg), "caption": f.caption} for f in hunting_figures(hs, prefix)}
+    figs = figure_cells(hunting_figures(hs, prefix))
     return {"title": f"Hunting: {scenario.name}", "html": hunting_html(hs, figs, prefix), "table": hs.table,
             "check": hs.check.to_dict()}

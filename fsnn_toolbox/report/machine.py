@@ -421,10 +421,10 @@ def machine_section(replay: list[tuple[str, Path]], twin: list[tuple[str, Path]]
         ``{"title", "html" (escaped, inline SVG), "replay": rows, "twin": rows, "gains": dict
         or None, "warm_faster": bool or None}``.
     """
-    from markupsafe import Markup
+    from .base import figure_cells
 
     ms = machine_study(replay, twin, model_file=model_file)
-    figs = {f.id: {"id": f.id, "svg": Markup(f.svg), "caption": f.caption} for f in machine_figures(ms, prefix)}
+    figs = figure_cells(machine_figures(ms, prefix))
     return {**ms.section, "html": machine_html(ms, figs, prefix)}
 
 

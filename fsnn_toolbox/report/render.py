@@ -46,19 +46,11 @@ def render_html(study: Any, figures: Sequence[Any], *, inline_svg: bool = True) 
         The HTML.  Every string from the recipe or the data (titles, column names) is
         escaped; only the figures' SVG is inserted as markup.
     """
-    import base64
+    from markupsafe import Markup
 
-    from markupsafe import Markup, escape
+    from .base import figure_cells
 
-    def body(f: Any) -> Markup:
-        if inline_svg:
-            return Markup(f.svg)
-        data = base64.b64encode(f.svg.encode("utf-8")).decode("ascii")
-        return Markup(f'<img class="plot" alt="{escape(f.caption)}" '
-                      f'src="data:image/svg+xml;base64,{data}">')
-
-    figs = {f.id: {"id": f.id, "caption": f.caption, "svg": body(f), "section": f.section}
-            for f in figures}
+    figs = figure_cells(figures, inline_svg=inline_svg)
     by_section: dict[str, list[Any]] = {}
     for f in figures:
         by_section.setdefault(f.section, []).append(figs[f.id])

@@ -228,10 +228,9 @@ def robustness_section(summary: Any, runs: Any = None, *, prefix: str = "fig-rob
         tables and inline SVG figures, ready to insert; ``table`` is the headline figures as
         rows ``{"quantity", "value", "unit"}``.
     """
-    from markupsafe import Markup
+    from .base import figure_cells
 
-    figs = [{"id": f.id, "svg": Markup(f.svg), "caption": f.caption}
-            for f in robustness_figures(summary, runs, prefix=prefix)]
+    figs = list(figure_cells(robustness_figures(summary, runs, prefix=prefix)).values())
     return {"title": f"Robustness: sweep {summary.name}", "html": robustness_html(summary, figs),
             "table": _rows(summary)}
 
