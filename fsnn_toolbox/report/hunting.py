@@ -13,7 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from .base import Figure, decimate, fmt_text, plain, rc, svg_from_figure
+from .base import Figure, fmt_text, plain, rc, svg_from_figure
 
 __all__ = ["hunting_section", "hunting_study", "hunting_figures", "hunting_html", "hunting_rows", "HuntingStudy"]
 
@@ -29,16 +29,16 @@ def _figure(res: Any, hr: Any, prefix: str) -> Figure:
     with matplotlib.rc_context(rc()):  # type: ignore[arg-type]
         fig = MplFigure(figsize=(7.6, 3.6))
         ax = fig.subplots(2, 1, sharex=True)
-        ax[0].plot(*decimate(res.t, res["q"]), lw=0.8)
+        ax[0].plot(res.t, res["q"], lw=0.8)
         for t_on, q_on, _d in hr.onsets:
             ax[0].plot(t_on, q_on, ".", color="C3", ms=4)
         ax[0].axvspan(float(res.t[0]), hr.transient_s, color="0.9")
         ax[0].set_ylabel(plain("q"))
         if "integral" in res.columns:
-            ax[1].plot(*decimate(res.t, res["integral"]), lw=0.8)
+            ax[1].plot(res.t, res["integral"], lw=0.8)
             ax[1].set_ylabel(plain("integral of e"))
         else:
-            ax[1].plot(*decimate(res.t, res["q_dot"]), lw=0.8)
+            ax[1].plot(res.t, res["q_dot"], lw=0.8)
             ax[1].set_ylabel(plain("q'"))
         ax[1].set_xlabel("t [s]")
         fig.subplots_adjust(left=0.1, right=0.98, bottom=0.14, top=0.96, hspace=0.12)

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from .base import Figure, decimate, fmt_text, plain, rc, svg_from_figure
+from .base import Figure, fmt_text, plain, rc, svg_from_figure
 
 __all__ = ["machine_section", "machine_study", "machine_study_of", "machine_figures", "machine_html",
            "machine_rows", "MachineStudy", "scenario_on_model", "period_rms", "time_to_converged_error",
@@ -188,12 +188,13 @@ def _replay_figure(traces: list[tuple[str, dict[str, np.ndarray]]], prefix: str)
         ax = fig.subplots(2, 1, sharex=True)
         first = True
         for i, (label, s) in enumerate(traces):
+            # every sample (not decimated): an envelope of these noisy traces thins their
+            # antialiased bands visibly (a quarter of the drawn pixels change at 2x)
             if first:
-                ax[0].plot(*decimate(s["t"], s["force_measured"]), color="k", lw=0.7, label="measured")
+                ax[0].plot(s["t"], s["force_measured"], color="k", lw=0.7, label="measured")
                 first = False
-            ax[0].plot(*decimate(s["t"], s["force_sim"]), color=f"C{i}", lw=0.6, label=label)
-            ax[1].plot(*decimate(s["t"], s["force_sim"] - s["force_measured"]), color=f"C{i}", lw=0.5,
-                       label=label)
+            ax[0].plot(s["t"], s["force_sim"], color=f"C{i}", lw=0.6, label=label)
+            ax[1].plot(s["t"], s["force_sim"] - s["force_measured"], color=f"C{i}", lw=0.5, label=label)
         ax[0].set_ylabel(plain("force"))
         ax[1].set_ylabel(plain("error"))
         ax[1].set_xlabel("t [s]")
