@@ -128,3 +128,44 @@ def test_rendering_modules_do_not_simulate(module: str):
         names = [a.name for a in node.names]
         assert not (mod and mod.lstrip(".").split(".")[0] == "sim"), (module, mod, names)
         assert "simulate" not in names and "hunting_study" not in names and "machine_study" not in names
+
+
+def test_base_helpers_format_decimate_and_render():
+    import math as m
+
+    import numpy as np
+
+    from fsnn_toolbox.report.base import (
+        Figure,
+        decimate,
+        figure_cells,
+        fmt,
+        fmt_text,
+        plain,
+        render_fragment,
+        thin,
+    )
+
+    assert [fmt(x) for x in (None, True, np.int64(3), 7, -0.000123456, m.nan, m.inf, -m.inf, "ab")] == [
+        "–", "yes", "3", "7", "−0.0001235", "–", "∞", "−∞", "ab"]
+    assert fmt(2.0 / 3.0, 2) == "0.67" and fmt(object).startswith("<class")
+    assert [fmt_text(x) for x in (None, False, -1.23456789, m.nan, 4)] == ["–", "no", "-1.235", "nan", "4"]
+    assert plain("cost $x$") == r"cost \$x\$"
+    # the envelope keeps every bucket's extremes and the ends, about n points
+    x = np.arange(100_000, dtype=float)
+    y = np.sin(x / 500.0)
+    y[31_337] = 9.0
+    xd, yd = decimate(x, y, n=600)
+    assert xd.size <= 601 and xd[0] == 0 and xd[-1] == x[-1] and np.all(np.diff(xd) > 0)
+    assert yd.max() == 9.0 and yd.min() == y.min()
+    assert np.array_equal(decimate(x[:10], y[:10])[1], y[:10])  # short signals as they are
+    assert decimate(x, n=300)[0].size <= 301  # the abscissa alone
+    assert thin(10).tolist() == list(range(10)) and thin(10**6, 50).size == 50
+    f = Figure("fig-a", "fit", "a <caption>", '<svg class="plot"><g id="fig-a-1"/></svg>')
+    inline = figure_cells([f])["fig-a"]
+    assert str(inline["svg"]).startswith("<svg") and inline["section"] == "fit"
+    img = str(figure_cells([f], inline_svg=False)["fig-a"]["svg"])
+    assert img.startswith('<img class="plot" alt="a &lt;caption&gt;" src="data:image/svg+xml;base64,')
+    html = render_fragment("hunting.html.j2", intro="<b>", note="n", rows=[["a", "b", "c", "d", "e"]],
+                           figure={"id": "fig-h", "svg": inline["svg"], "caption": "c"})
+    assert "&lt;b&gt;" in html and '<figure id="fig-h"><svg' in html

@@ -87,3 +87,59 @@ def test_machine_rows_join_the_verdict_and_can_say_no():
     sec["gains"]["checks"][0].update(passed=False, value=1.2)
     assert not any(r.passed for r in machine_rows(sec))
     assert machine_rows({"replay": [{"label": "only", "force_rel_pct": 4.0}]}) == []
+
+
+def _short(tmp_path: Path, name: str, duration: float) -> Path:
+    """A shipped brake-wheel machine scenario, shortened, its log path made absolute."""
+    src = (ROOT / "reports" / "scenarios" / f"{name}.toml").read_text()
+    src = re.sub(r"(?m)^duration = .*$", f"duration = {duration}", src)
+    src = src.replace('file = "../../datasets/', f'file = "{ROOT / "datasets"}/')
+    p = tmp_path / f"{name}.toml"
+    p.write_text(src)
+    return p
+
+
+def test_machine_study_then_figures_and_html_without_simulating(tmp_path, monkeypatch):
+    """The section's simulations are machine_study's; its figures and HTML only read them."""
+    from markupsafe import Markup
+
+    import fsnn_toolbox.sim as sim
+    from fsnn_toolbox.report.machine import (
+        machine_figures,
+        machine_html,
+        machine_rows,
+        machine_section,
+        machine_study,
+    )
+
+    model = ROOT / "reports" / "scenarios" / "brake_wheel_model.json"
+    replay = [("fitted", _short(tmp_path, "brake_wheel_replay_fsnn", 6.0)),
+              ("", _short(tmp_path, "brake_wheel_replay_true", 6.0))]
+    twin = [("zero", _short(tmp_path, "brake_wheel_twin_zero", 12.6)),
+            ("warm", _short(tmp_path, "brake_wheel_twin_warm", 12.6))]
+    ms = machine_study(replay, twin, model_file=model)
+    sec = ms.section
+    assert [r["label"] for r in sec["replay"]] == ["fitted", "brake_wheel_replay_true"]
+    assert sec["replay"][0]["plant"] == "fitted model" and sec["replay"][0]["status"] == "ok"
+    assert all(math.isfinite(r["force_rel_pct"]) for r in sec["replay"])
+    assert [r["what"] for r in sec["twin"]] == ["online FSNN from zero", "online FSNN, warm-started"]
+    assert all(len(r["period_rms"]) == 2 for r in sec["twin"])  # two whole periods of 2 pi s
+    assert isinstance(sec["warm_faster"], bool) and sec["common_level"] > 0
+    assert sec["gains"] is None  # a PD replay: no cascade to check
+    rows = machine_rows(sec)
+    assert [r.name for r in rows] == ["replay_force_error", "warm_start_faster"]
+    assert len(ms.replay_traces) == 2 and ms.replay_traces[0][1]["t"].size > 100
+
+    def refuse(*_a, **_k):
+        raise AssertionError("simulated while rendering")
+
+    monkeypatch.setattr(sim, "simulate", refuse)
+    figs = machine_figures(ms)
+    assert [f.id for f in figs] == ["fig-machine-replay", "fig-machine-twin"]
+    html = machine_html(ms, {f.id: {"id": f.id, "svg": Markup(f.svg), "caption": f.caption} for f in figs})
+    assert html.count("<svg") == 2 and "Replay of the logged loop" in html
+    assert "Compensation study on the identified twin" in html and "<h3>The drive" not in html
+    monkeypatch.undo()
+    # the one-call form gives the same tables
+    one = machine_section(replay[:1], [], model_file=model)
+    assert one["replay"][0] == sec["replay"][0] and one["twin"] == [] and one["html"].count("<svg") == 1
