@@ -8,6 +8,11 @@ Run from the repository root::
 Prints the wall time of each repeat (a fresh process each time, imports and numba cache
 loads included), the median, the stages reported by ``fsnn report --json``, the sizes of the
 files, and the ratio to the baseline.  The issue's target is under 20 s for the paper report.
+
+``--cpu-breakdown`` instead builds the recipe once in this process and prints where its CPU
+time goes: each stage of the main thread (``time.thread_time``) and each closed-loop run in
+its thread, beside the process's total (the main job:
+``python benchmarks/bench_report.py --cpu-breakdown --recipe reports/brake_wheel.toml``).
 """
 
 from __future__ import annotations
@@ -48,12 +53,74 @@ def _timed(cmd: list[str], ok: tuple[int, ...] = (0,)) -> tuple[float, str]:
     return dt, proc.stdout
 
 
+def cpu_breakdown(recipe: str, out: str) -> dict:
+    """CPU time of one in-process build of ``recipe``: per main-thread stage and per run."""
+    import threading
+
+    def cpu() -> float:
+        r = resource.getrusage(resource.RUSAGE_SELF)
+        return r.ru_utime + r.ru_stime
+
+    c0, w0 = cpu(), time.perf_counter()
+    import fsnn_toolbox.report.figures as figures
+    import fsnn_toolbox.report.render as render
+    import fsnn_toolbox.report.study as study
+
+    stages: dict[str, list[float]] = {}
+    runs: list[tuple[int, float]] = []
+    lock = threading.Lock()
+
+    def timed(mod, name: str, per_run: bool = False) -> None:
+        f = getattr(mod, name)
+
+        def g(*a, **k):
+            t, w = time.thread_time(), time.perf_counter()
+            r = f(*a, **k)
+            with lock:
+                if per_run:
+                    runs.append((a[1], time.thread_time() - t))
+                else:
+                    s = stages.setdefault(name, [0.0, 0.0])
+                    s[0] += time.thread_time() - t
+                    s[1] += time.perf_counter() - w
+            return r
+
+        setattr(mod, name, g)
+
+    timed(study, "_closed_loop_run", per_run=True)
+    for n in ("_fit", "_ident", "_baselines", "_gains", "identification_evidence"):
+        timed(study, n)
+    for n in ("make_figures", "render_html", "html_to_pdf"):
+        timed(figures if n == "make_figures" else render, n)
+    t = time.thread_time()
+    res = render.build_report(recipe, out_dir=out)
+    main_cpu = time.thread_time() - t
+    return {"recipe": recipe, "wall_s": time.perf_counter() - w0, "cpu_s": cpu() - c0,
+            "main_thread_build_cpu_s": main_cpu,
+            "stages_cpu_wall_s": {k: [round(v[0], 3), round(v[1], 3)] for k, v in stages.items()},
+            "closed_loop_runs_cpu_s": [round(c, 3) for _i, c in sorted(runs)],
+            "timings": res.seconds, "load": os.getloadavg()}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--recipe", default="reports/paper_wheel.toml")
     ap.add_argument("--out", default="benchmarks/out/report")
+    ap.add_argument("--cpu-breakdown", action="store_true",
+                    help="one in-process build: CPU time per stage and per closed-loop run")
     args = ap.parse_args()
+    if args.cpu_breakdown:
+        d = cpu_breakdown(args.recipe, args.out)
+        runs = d["closed_loop_runs_cpu_s"]
+        print(f"machine: {os.cpu_count()} cores, load average {d['load'][0]:.2f}")
+        print(f"{d['recipe']}: {d['wall_s']:.1f} s wall, {d['cpu_s']:.1f} s CPU in all; main thread "
+              f"{d['main_thread_build_cpu_s']:.1f} s CPU while building; closed loops {sum(runs):.1f} s CPU "
+              f"in their threads ({', '.join(f'{c:.2f}' for c in runs)})")
+        for k, (c, w) in d["stages_cpu_wall_s"].items():
+            print(f"  {k:26s} {c:7.2f} s CPU  {w:7.2f} s wall")
+        print(json.dumps(d))
+        return
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} "
           "(timings grow with other work on the machine)")
     # exit 3: the report was written, its verdict is FAIL (the recipe's, not the benchmark's)
