@@ -3,7 +3,15 @@
 A wheel (the paper's inertia) with a brake pad giving Stribeck + Coulomb + viscous
 friction is driven by a sampled PD controller (1 kHz, zero-order hold) tracking a
 three-tone multisine, so the velocity sweeps both signs and the wheel sticks at the
-reversals.  The plant is integrated with the toolbox's exact stick-slip step.  The log
+reversals.
+
+The excitation is a *periodic odd* multisine: harmonics 1, 3 and 7 of ``2 pi / period_s``
+(``period_s`` = 10 s), so the reference repeats every 10 s and its second half-period is the
+first one's mirror image (``v(t + T/2) = -v(t)``: both directions are excited alike).  The
+log (25 s) holds 2.5 periods; the estimation part a fit takes (the first 80 %, 20 s) holds
+two whole periods, so it reaches every velocity the held-back part does (an FSNN is fitted
+on a velocity domain, and clips outside it).  The earlier log's tones (0.8, 2.1, 4.7 rad/s,
+incommensurate) reached 1.78 rad/s only after 20 s, outside the estimation part's domain.  The plant is integrated with the toolbox's exact stick-slip step.  The log
 holds what a real drive would log, at 1 kHz for 25 s, through a stated sensor model:
 
 * position from a quantised incremental encoder (``counts_per_rev`` counts per revolution,
@@ -21,7 +29,8 @@ rerunning gives the same file, bit for bit.  ``--ideal`` writes the noise-free v
 (true position rounded to 1e-8 rad, true torque), for tests that need exact signals.
 
 Run: ``python datasets/make_brake_wheel.py [OUT_DIR] [--ideal] [--counts-per-rev N]
-[--torque-noise STD] [--sensor-seed S]`` (default: this folder, the shipped sensor).
+[--torque-noise STD] [--sensor-seed S] [--inertia J] [--fc FC] [--fs FS] [--vs VS] [--fv FV]
+[--seed S] [--name NAME]`` (default: this folder, the shipped sensor and plant).
 :func:`make` takes the same choices, and any of the plant's parameters (``overrides``),
 for the tests' second log.
 """
@@ -50,6 +59,9 @@ from fsnn_toolbox.sim import (
 )
 
 SEED = 20240613
+#: the reference's period, s, and its (odd) harmonics
+PERIOD_S = 10.0
+HARMONICS = (1, 3, 7)
 PARAMS = {
     "description": "Synthetic brake wheel: J q'' + B q' + F(q') = tau, Stribeck friction "
                    "with stick-slip, sampled PD tracking a multisine (fsnn_toolbox sim stage)",
@@ -58,7 +70,12 @@ PARAMS = {
     "friction": {"model": "stribeck", "fc": 0.8, "fs": 1.2, "vs": 0.05, "fv": 0.05, "delta": 2.0},
     "normal_force": 1.0,
     "reference": {"kind": "multisine", "amplitudes": [0.6, 0.3, 0.15],
-                  "frequencies": [0.8, 2.1, 4.7], "phases": [0.0, 1.0, 2.0], "offset": 0.0},
+                  "frequencies": [2.0 * math.pi * k / PERIOD_S for k in HARMONICS],
+                  "phases": [0.0, 1.0, 2.0], "offset": 0.0},
+    "excitation": {"period_s": PERIOD_S, "harmonics": list(HARMONICS),
+                   "design": "periodic odd multisine (frequencies = harmonics * 2 pi / period_s, "
+                             "rad/s): the estimation part (first 80 %) holds two whole periods, "
+                             "so it spans every velocity the held-back part reaches"},
     "controller": {"kind": "pd", "kv": 1.5, "lam": 20.0, "sample_period_s": 0.001,
                    "hold": "zero-order"},
     "integration": {"step_s": 1e-4, "scheme": "exact stick-slip step between samples"},
@@ -209,9 +226,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--torque-noise", type=float, default=None, help="N m (std)")
     ap.add_argument("--sensor-seed", type=int, default=None)
     ap.add_argument("--name", default="brake_wheel")
+    ap.add_argument("--inertia", type=float, default=None, help="kg m^2")
+    for k, what in (("fc", "Coulomb level"), ("fs", "static (breakaway) level"),
+                    ("vs", "Stribeck velocity, rad/s"), ("fv", "viscous coefficient")):
+        ap.add_argument(f"--{k}", type=float, default=None, help=f"friction {what}")
+    ap.add_argument("--seed", type=int, default=None, help="seed of the velocity noise")
     a = ap.parse_args(argv)
+    over: dict[str, Any] = {}
+    if a.inertia is not None:
+        over["inertia_kg_m2"] = a.inertia
+    fr = {k: getattr(a, k) for k in ("fc", "fs", "vs", "fv") if getattr(a, k) is not None}
+    if fr:
+        over["friction"] = {**PARAMS["friction"], **fr}
+    if a.seed is not None:
+        over["seed"] = a.seed
     path = make(Path(a.out_dir), params(ideal=a.ideal, counts_per_rev=a.counts_per_rev,
-                                        torque_noise=a.torque_noise, sensor_seed=a.sensor_seed),
+                                        torque_noise=a.torque_noise, sensor_seed=a.sensor_seed,
+                                        overrides=over),
                 name=a.name)
     print(f"wrote {path} ({path.stat().st_size / 1e6:.2f} MB)")
     return 0

@@ -104,6 +104,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "intervals, its one-sided limits at rest pinned to F(0+-) from the breakaway events",
     )
     p.add_argument(
+        "--curve-input",
+        metavar="COL",
+        default=None,
+        help="with --stick-band: fit the friction curve (stage 2) on this measured velocity column "
+        "instead of the --input (a filter-derived velocity smears the Stribeck region); the stuck "
+        "intervals are found on it too",
+    )
+    p.add_argument(
         "--jump",
         action="append",
         default=[],
@@ -297,14 +305,16 @@ def _select(args: argparse.Namespace, shape_kw: dict):  # noqa: ANN202
         raise ParameterError(f"--select-folds must be >= 2, got {args.select_folds}")
     if "smoothness" in cand and len(args.inputs) != 1:
         raise ParameterError("--select smoothness needs one --input (the velocity)")
-    crit = default_criterion(args.time, args.position, args.linear)
+    crit = default_criterion(args.time, args.position, args.linear, args.stick_band)
+    two = ({"stick_band": args.stick_band, "curve_input": args.curve_input} if args.stick_band
+           else {})
     return select_hyperparameters(
         args.data, cand, criterion=crit, n_folds=args.select_folds, target=args.target, inputs=args.inputs,
         linear=args.linear, time=args.time, position=args.position, cutoff=args.cutoff, edge=args.edge,
         decimate=args.decimate, units=dict(args.unit) or None, valid_fraction=args.valid_fraction,
         exclude_below=args.exclude_below, exclude_transitions=args.exclude_transitions,
-        n_harmonics=args.harmonics, form=args.form, jump=args.jump, jump_kind=args.jump_kind,
-        ridge=args.ridge, **shape_kw)
+        stick_velocity=args.stick_velocity, n_harmonics=args.harmonics, form=args.form, jump=args.jump,
+        jump_kind=args.jump_kind, ridge=args.ridge, **two, **shape_kw)
 
 
 def _shape_kwargs(args: argparse.Namespace) -> dict:
@@ -407,6 +417,7 @@ def run(args: argparse.Namespace) -> int:
         exclude_transitions=args.exclude_transitions,
         stick_velocity=args.stick_velocity,
         stick_band=args.stick_band,
+        **({"curve_input": args.curve_input} if args.curve_input else {}),
         n_harmonics=args.harmonics,
         form=args.form,
         method=args.method,

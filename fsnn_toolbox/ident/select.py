@@ -17,6 +17,13 @@ ties (within 0.1 %) going to the simpler candidate (fewer harmonics, then more r
 smoothness).  Contiguous blocks keep the correlation of neighbouring samples out of the
 score that random folds would leak.
 
+With ``exclude_transitions``, ``exclude_below`` or the two-stage ``stick_band="events"`` fit,
+each fold is the whole fit (:func:`fsnn_toolbox.model.workflow.fit_dataset` with the block
+as its ``holdout``): the exclusions, the stick events and the estimation part are the whole
+log's; the block's rows are fitted by neither stage, its slip onsets leave the band, and it
+is scored on the rows the fit would have used there (for the two-stage fit: every row but
+the stuck intervals).
+
 :func:`validate_on_logs` scores a fitted model on other logs by both criteria.
 """
 
@@ -25,6 +32,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -35,6 +43,9 @@ from ..errors import ParameterError
 
 __all__ = ["SelectResult", "select_hyperparameters", "parse_select", "validate_on_logs", "SELECTABLE",
            "default_criterion"]
+
+#: fit arguments that make each fold a whole fit (the exclusions and the two-stage fit)
+_PIPELINE = ("exclude_transitions", "exclude_below", "stick_band")
 
 #: hyperparameters --select can choose, with their estimator parameter names
 SELECTABLE = {"harmonics": "n_harmonics", "ridge": "ridge", "smoothness": "smoothness",
@@ -134,12 +145,16 @@ def _folds(n: int, k: int) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:])]
 
 
-def default_criterion(time: str | None, position: str | None, linear: Sequence[str]) -> str:
+def default_criterion(time: str | None, position: str | None, linear: Sequence[str],
+                      stick_band: str | None = None) -> str:
     """The score ``--select`` (and a recipe's ``select``) uses by default.
 
     The free-run simulation error needs a time column, a position column and an
     ``acceleration`` linear regressor (the inertia the simulation integrates); without all
-    three, the one-step (equation) error.
+    three, the one-step (equation) error.  The two-stage fit of a stick-slip log
+    (``stick_band``) is scored one step ahead too: such a log is a closed loop's, and its
+    logged torque drives a free run off the measured path at the first stick the model
+    times differently (the free run then measures the loop, not the curve).
 
     Parameters
     ----------
@@ -147,6 +162,8 @@ def default_criterion(time: str | None, position: str | None, linear: Sequence[s
         The log's time and position columns.
     linear : sequence of str
         The linear regressors.
+    stick_band : str or None
+        The fit's ``stick_band``.
 
     Returns
     -------
@@ -157,6 +174,8 @@ def default_criterion(time: str | None, position: str | None, linear: Sequence[s
     >>> default_criterion("t_s", "q_rad", ["acceleration"]), default_criterion("t_s", None, [])
     ('simulation', 'equation')
     """
+    if stick_band:
+        return "equation"
     return "simulation" if (time and position and "acceleration" in linear) else "equation"
 
 
@@ -186,8 +205,6 @@ def select_hyperparameters(path: str | os.PathLike[str], candidates: Mapping[str
     -------
     SelectResult
     """
-    import warnings
-
     from ..data import Dataset
     from ..errors import IllConditionedWarning
     from ..model.fsnn import FSNNRegressor
@@ -203,11 +220,6 @@ def select_hyperparameters(path: str | os.PathLike[str], candidates: Mapping[str
     if unknown:
         raise ParameterError(f"cannot select {unknown[0]!r}: can select {sorted(SELECTABLE)}")
     kw = dict(fit_kwargs)
-    unsupported = [k for k in ("exclude_transitions", "exclude_below") if kw.get(k) is not None]
-    if unsupported:
-        raise ParameterError(f"--select does not combine with {unsupported[0].replace('_', '-')} yet")
-    for k in ("exclude_transitions", "exclude_below", "exclude_column", "stick_velocity"):
-        kw.pop(k, None)
     target, inputs, linear = kw.pop("target"), list(kw.pop("inputs")), list(kw.pop("linear", ()))
     time, position = kw.get("time"), kw.get("position")
     if criterion == "simulation" and not (time and position):
@@ -215,55 +227,92 @@ def select_hyperparameters(path: str | os.PathLike[str], candidates: Mapping[str
     valid_fraction = float(kw.pop("valid_fraction", 0.2))
     load_keys = ("time", "position", "cutoff", "edge", "decimate", "units")
     ds = load_fit_data(path, target=target, inputs=inputs, linear=linear,
+                       extra_columns=[kw["curve_input"]] if kw.get("curve_input") else (),
                        **{k: kw.pop(k) for k in load_keys if k in kw})
-    est, _ = ds.split(valid_fraction)  # the held-back part is never touched
     cols = inputs + linear
-    X, y = est.matrix(cols), est.column(target)
-    tcol = ds.time
-    t_est = est.column(tcol) if tcol else np.arange(len(est), dtype=float)
-    folds = _folds(len(est), n_folds)
-    est_params = {k: v for k, v in kw.items() if k in FSNNRegressor._param_names()}
-    rest = sorted(set(kw) - set(est_params))
-    if rest:
-        raise ParameterError(f"select_hyperparameters: unknown fit argument {rest[0]!r}")
+    pipeline = any(kw.get(k) is not None for k in _PIPELINE)
     series = None
-    roles: dict[str, str] = {}
     if criterion == "simulation":
         series, _ = load_series(Dataset, ds.spec(), path, target)
-        roles = forward_roles(cols, ds.units, position=position)
     names = sorted(candidates, key=list(SELECTABLE).index)
-    grid = [list(candidates[k]) for k in names]
+    combos = list(itertools.product(*[list(candidates[k]) for k in names]))
+
+    def score(m: Any, X: np.ndarray, y: np.ndarray, t0: float, t1: float,
+              columns: Sequence[str] = tuple(cols)) -> float:
+        """The left-out block's score of a model fitted without it (on ``columns``)."""
+        if criterion == "equation":
+            return float(np.sqrt(np.mean((y - m.predict(X)) ** 2)))
+        assert series is not None
+        i0, i1 = np.searchsorted(series.time, [t0, t1])
+        part = series.part(int(i0), int(i1) + 1)
+        try:
+            fm = ForwardModel.from_estimator(m, list(columns), forward_roles(list(columns), ds.units,
+                                                                             position=position))
+            sim = fm.simulate(part.time, part.drive, float(part.position[0]), float(part.velocity[0]),
+                              substeps=substeps, raise_on_error=False)
+            err = part.position - sim.position
+            return float(np.sqrt(np.mean(err**2))) if sim.ok and np.all(np.isfinite(err)) else math.inf
+        except ParameterError:
+            return math.inf
+
     table: list[dict[str, Any]] = []
-    for combo in itertools.product(*grid):
-        params = {**est_params, "input_names": cols, "n_linear": len(linear)}
-        params.update({SELECTABLE[k]: v for k, v in zip(names, combo)})
-        params["jump"] = list(params.get("jump", ()))
-        scores = []
-        for a, b in folds:
-            train = np.r_[0:a, b:len(est)]
-            m = FSNNRegressor(**params)
+    if pipeline:
+        # the exclusions and the two-stage stick-band fit: each fold is the whole fit
+        # (fit_dataset) with the block held out of both stages and of the band
+        from ..model.workflow import fit_dataset
+
+        if ds.time is None:
+            raise ParameterError("--select with exclude-transitions, exclude-below or stick-band needs --time")
+        fk = dict(kw, target=target, inputs=inputs, linear=linear, valid_fraction=valid_fraction)
+
+        def fit(combo: tuple[Any, ...], holdout: tuple[float, float] | None = None) -> Any:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", IllConditionedWarning)
-                m.fit(X[train], y[train])
-            if criterion == "equation":
-                r = y[a:b] - m.predict(X[a:b])
-                scores.append(float(np.sqrt(np.mean(r**2))))
-                continue
-            assert series is not None
-            t0, t1 = float(t_est[a]), float(t_est[b - 1])
-            i0, i1 = np.searchsorted(series.time, [t0, t1])
-            part = series.part(int(i0), int(i1) + 1)
-            try:
-                fm = ForwardModel.from_estimator(m, cols, roles)
-                sim = fm.simulate(part.time, part.drive, float(part.position[0]), float(part.velocity[0]),
-                                  substeps=substeps, raise_on_error=False)
-                err = part.position - sim.position
-                sc = float(np.sqrt(np.mean(err**2))) if sim.ok and np.all(np.isfinite(err)) else math.inf
-            except ParameterError:
-                sc = math.inf
-            scores.append(sc)
-        total = float(np.sqrt(np.mean(np.square(scores)))) if all(map(math.isfinite, scores)) else math.inf
-        table.append({**{k: v for k, v in zip(names, combo)}, "score": total, "folds": scores})
+                return fit_dataset(ds, **{**fk, **{SELECTABLE[k]: v for k, v in zip(names, combo)}},
+                                   holdout=holdout)
+
+        first = fit(combos[0])  # its estimation part (the exclusions' and the split's) is every fold's
+        t_all = first.dataset.column(ds.time)
+        t_est = t_all[: first.n_estimation]
+        edges = np.linspace(float(t_est[0]), float(t_est[-1]), n_folds + 1)
+        blocks = [(float(edges[i]), float(np.nextafter(edges[i + 1], -np.inf)) if i < n_folds - 1
+                   else float(edges[-1])) for i in range(n_folds)]
+        for combo in combos:
+            scores = []
+            for a, b in blocks:
+                r = fit(combo, (a, b))
+                t = r.dataset.column(ds.time)
+                rows = (t >= a) & (t <= b)
+                X = r.dataset.matrix(r.columns)[rows]
+                scores.append(score(r.model, X, r.dataset.column(target)[rows], a, b, r.columns))
+            table.append(_row(names, combo, scores))
+        span = (float(t_est[0]), float(t_est[-1]))
+    else:
+        est, _ = ds.split(valid_fraction)  # the held-back part is never touched
+        X, y = est.matrix(cols), est.column(target)
+        tcol = ds.time
+        t_est = est.column(tcol) if tcol else np.arange(len(est), dtype=float)
+        folds = _folds(len(est), n_folds)
+        for k in (*_PIPELINE, "exclude_column", "stick_velocity", "min_stuck", "curve_input"):
+            kw.pop(k, None)
+        est_params = {k: v for k, v in kw.items() if k in FSNNRegressor._param_names()}
+        rest = sorted(set(kw) - set(est_params))
+        if rest:
+            raise ParameterError(f"select_hyperparameters: unknown fit argument {rest[0]!r}")
+        for combo in combos:
+            params = {**est_params, "input_names": cols, "n_linear": len(linear)}
+            params.update({SELECTABLE[k]: v for k, v in zip(names, combo)})
+            params["jump"] = list(params.get("jump", ()))
+            scores = []
+            for a, b in folds:
+                train = np.r_[0:a, b:len(est)]
+                m = FSNNRegressor(**params)
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", IllConditionedWarning)
+                    m.fit(X[train], y[train])
+                scores.append(score(m, X[a:b], y[a:b], float(t_est[a]), float(t_est[b - 1])))
+            table.append(_row(names, combo, scores))
+        span = (float(t_est[0]), float(t_est[-1])) if len(t_est) else (math.nan, math.nan)
     # simplest among the (near) best: fewer harmonics, then more regularisation
     best_score = min(r["score"] for r in table)
     if not math.isfinite(best_score):
@@ -273,9 +322,14 @@ def select_hyperparameters(path: str | os.PathLike[str], candidates: Mapping[str
                              -r.get("period_fraction", 0.0)))
     best = {k: near[0][k] for k in names}
     unit = ds.units.get(position or "", "") if criterion == "simulation" else ds.units.get(target, "")
-    span = (float(t_est[0]), float(t_est[-1])) if len(t_est) else (math.nan, math.nan)
     return SelectResult(best={SELECTABLE[k]: v for k, v in best.items()}, criterion=criterion, n_folds=n_folds,
                         table=table, unit=unit, estimation_span=span)
+
+
+def _row(names: Sequence[str], combo: Sequence[Any], scores: list[float]) -> dict[str, Any]:
+    """One candidate's table row: its values, its score (RMS of the blocks') and each block's."""
+    total = float(np.sqrt(np.mean(np.square(scores)))) if all(map(math.isfinite, scores)) else math.inf
+    return {**dict(zip(names, combo)), "score": total, "folds": scores}
 
 
 def validate_on_logs(model: Any, paths: Sequence[str | os.PathLike[str]], *, substeps: int = 1,

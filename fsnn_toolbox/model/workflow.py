@@ -203,6 +203,7 @@ def fit_log(
     stick_velocity: float | None = None,
     stick_band: str | None = None,
     min_stuck: float | None = None,
+    curve_input: str | None = None,
     n_harmonics: int | Sequence[int] = 2,
     form: str = "product",
     method: str = "lstsq",
@@ -257,6 +258,15 @@ def fit_log(
     min_stuck : float, optional
         Shortest stuck interval of an event, s (default
         :data:`fsnn_toolbox.data.MIN_STUCK_S`).
+    curve_input : str, optional
+        With ``stick_band="events"`` and one basis input: the column stage 2 fits the
+        friction curve on (a *measured* velocity, e.g. a drive's velocity signal), in place
+        of the input stage 1 fits the inertia on.  A velocity derived from the position
+        through the low-pass filter smears the Stribeck region over the filter's window: the
+        zero-phase filter lets the velocity rise before the breakaway, while the axis still
+        holds the static torque, so the curve's dip comes out too wide (errors in the
+        variables).  Stage 1 keeps the derived velocity, whose filter matches the derived
+        acceleration's.  The model's input is then ``curve_input``.
     n_harmonics, form, method, jump, jump_kind, ridge, learning_rate,
     learning_rate_fraction, epochs, random_state, **estimator_params
         :class:`FSNNRegressor` parameters (``jump`` names inputs).
@@ -277,12 +287,13 @@ def fit_log(
     inputs, linear = list(inputs), list(linear)
     _check_fit_columns(target, inputs, linear, jump)
     ds = load_fit_data(path, target=target, inputs=inputs, linear=linear, time=time,
-                       position=position, cutoff=cutoff, edge=edge, decimate=decimate, units=units)
+                       position=position, cutoff=cutoff, edge=edge, decimate=decimate, units=units,
+                       extra_columns=[curve_input] if curve_input else ())
     return _fit_loaded(
         ds, path, position, target=target, inputs=inputs, linear=linear, valid_fraction=valid_fraction,
         exclude_below=exclude_below, exclude_column=exclude_column,
         exclude_transitions=exclude_transitions, stick_velocity=stick_velocity,
-        stick_band=stick_band, min_stuck=min_stuck,
+        stick_band=stick_band, min_stuck=min_stuck, curve_input=curve_input,
         n_harmonics=n_harmonics, form=form, method=method, jump=jump, jump_kind=jump_kind,
         ridge=ridge, learning_rate=learning_rate, learning_rate_fraction=learning_rate_fraction,
         epochs=epochs, random_state=random_state, **estimator_params)
@@ -380,6 +391,7 @@ def fit_dataset(
     stick_velocity: float | None = None,
     stick_band: str | None = None,
     min_stuck: float | None = None,
+    curve_input: str | None = None,
     n_harmonics: int | Sequence[int] = 2,
     form: str = "product",
     method: str = "lstsq",
@@ -390,6 +402,7 @@ def fit_dataset(
     learning_rate_fraction: float = DEFAULT_LEARNING_RATE_FRACTION,
     epochs: int = 100,
     random_state: int = 0,
+    holdout: tuple[float, float] | None = None,
     **estimator_params: Any,
 ) -> FitResult:
     """:func:`fit_log` on a log already loaded (by :func:`load_fit_data`): the exclusions,
@@ -407,9 +420,15 @@ def fit_dataset(
         The position column (it decides the axis kind from its unit); default the one the
         signals were derived from.
     valid_fraction, exclude_below, exclude_column, exclude_transitions, stick_velocity,
-    stick_band, min_stuck, n_harmonics, form, method, jump, jump_kind, ridge, learning_rate,
+    stick_band, min_stuck, curve_input, n_harmonics, form, method, jump, jump_kind, ridge, learning_rate,
     learning_rate_fraction, epochs, random_state, **estimator_params
         As :func:`fit_log`.
+    holdout : (float, float), optional
+        A time interval ``[a, b]`` (s) of the estimation part left out of the fit, for
+        cross-validation (:func:`fsnn_toolbox.ident.select_hyperparameters`): its rows are
+        fitted by neither stage, and with ``stick_band="events"`` the slip onsets inside it
+        leave the band.  The exclusions, the stick events and the split into estimation and
+        validation are those of the whole log, as without it.  Needs a time column.
 
     Returns
     -------
@@ -422,12 +441,18 @@ def fit_dataset(
     """
     inputs, linear = list(inputs), list(linear)
     _check_fit_columns(target, inputs, linear, jump)
+    if holdout is not None:
+        a, b = (float(x) for x in holdout)
+        if dataset.time is None or not (math.isfinite(a) and math.isfinite(b) and a <= b):
+            raise ParameterError(f"holdout must be a finite time interval (a <= b) of a log with a time "
+                                 f"column, got {holdout!r}")
+        estimator_params["_holdout"] = (a, b)
     return _fit_loaded(
         dataset, dataset.path, position if position is not None else dataset.position,
         keep_only_fit_columns=True, target=target, inputs=inputs, linear=linear,
         valid_fraction=valid_fraction, exclude_below=exclude_below, exclude_column=exclude_column,
         exclude_transitions=exclude_transitions, stick_velocity=stick_velocity,
-        stick_band=stick_band, min_stuck=min_stuck,
+        stick_band=stick_band, min_stuck=min_stuck, curve_input=curve_input,
         n_harmonics=n_harmonics, form=form, method=method, jump=jump, jump_kind=jump_kind,
         ridge=ridge, learning_rate=learning_rate, learning_rate_fraction=learning_rate_fraction,
         epochs=epochs, random_state=random_state, **estimator_params)
@@ -459,10 +484,12 @@ def _fit_loaded(
     keep_only_fit_columns: bool = False,
     stick_band: str | None = None,
     min_stuck: float | None = None,
+    curve_input: str | None = None,
     **estimator_params: Any,
 ) -> FitResult:
     ds.require_variation(inputs)
     full = ds
+    holdout = estimator_params.pop("_holdout", None)
     if stick_band is not None:
         if stick_band != "events":
             raise ParameterError(f"stick_band must be 'events' or None, got {stick_band!r}")
@@ -473,8 +500,17 @@ def _fit_loaded(
         if not jump:
             raise ParameterError("stick_band='events' pins the jump's one-sided limits: it needs "
                                  "a jump input (jump=[...])")
-    elif min_stuck is not None:
-        raise ParameterError("min_stuck is only used with stick_band='events'")
+    elif min_stuck is not None or curve_input is not None:
+        raise ParameterError(f"{'min_stuck' if min_stuck is not None else 'curve_input'} is only used "
+                             "with stick_band='events'")
+    if curve_input is not None:
+        if len(inputs) != 1:
+            raise ParameterError("curve_input replaces the one basis input: the fit must have one input")
+        if curve_input in [target, *linear]:
+            raise ParameterError(f"curve_input {curve_input!r} is the target or a linear term")
+        if curve_input not in ds.columns:
+            raise DatasetError(f"{path}: no column {curve_input!r} (curve_input)")
+        ds.require_variation([curve_input])
     n_trans, n_trans_drop, stick = 0, 0, None
     if exclude_transitions is not None:
         from ..data import exclude_transitions as _drop_transitions
@@ -493,10 +529,14 @@ def _fit_loaded(
         # both stages end their estimation part at one time stamp, the earlier of their own
         # 80 % boundaries: neither the inertia (stage 1) nor the curve (stage 2) sees a row
         # of the validation part the verdict judges
-        stuck_rows = _stuck_rows(full, path, target=target, column=exclude_column or inputs[0],
+        # the stuck intervals on the velocity the curve is fitted on
+        stuck_rows = _stuck_rows(full, path, target=target, column=curve_input or exclude_column or inputs[0],
                                  stick_velocity=stick_velocity, min_stuck=min_stuck)
         t_cut = min(_est_end(est), _est_end(stuck_rows[3].split(valid_fraction)[0]))
         est, val = _split_at(ds, t_cut)
+    t_end = _est_end(est) if est.time is not None else math.nan
+    if holdout is not None:
+        est = _without(est, holdout)
     cols = inputs + linear
     model = FSNNRegressor(
         n_harmonics,
@@ -531,7 +571,11 @@ def _fit_loaded(
         assert stuck_rows is not None
         ds, est, val, model, band, stages = _friction_stage(
             stuck_rows, model, path, target=target, inputs=inputs, linear=linear,
-            column=exclude_column or inputs[0], t_cut=_est_end(est), n_stage1=len(est))
+            column=curve_input or exclude_column or inputs[0], t_cut=t_end, n_stage1=len(est), holdout=holdout,
+            curve_input=curve_input)
+        if curve_input is not None:
+            inputs = [curve_input]
+            cols = inputs + linear
         Xe, ye = est.matrix(cols), est.column(target)
     n_in = len(inputs)
     gram = model._ne.full_gram() if getattr(model, "_ne", None) is not None else None
@@ -602,6 +646,14 @@ def _est_end(est: Dataset) -> float:
     return float(est.column(est.time)[-1]) if len(est) else -math.inf
 
 
+def _without(est: Dataset, holdout: tuple[float, float]) -> Dataset:
+    """``est`` without its rows at times in ``holdout`` (a cross-validation block)."""
+    assert est.time is not None
+    t = est.column(est.time)
+    keep = ~((t >= holdout[0]) & (t <= holdout[1]))
+    return est._replace(est.frame.loc[keep], n_excluded=est.n_excluded + int(np.count_nonzero(~keep)))
+
+
 def _split_at(ds: Dataset, t_cut: float) -> tuple[Dataset, Dataset]:
     """``ds`` split in time order at ``t_cut``: estimation the rows at or before it."""
     assert ds.time is not None
@@ -632,7 +684,9 @@ def _stuck_rows(full: Dataset, path: Any, *, target: str, column: str, stick_vel
 def _friction_stage(stuck_rows: tuple[Any, np.ndarray, np.ndarray, Dataset], stage1: FSNNRegressor,
                     path: Any, *,
                     target: str, inputs: list[str], linear: list[str], column: str,
-                    t_cut: float, n_stage1: int) -> tuple[Any, ...]:
+                    t_cut: float, n_stage1: int,
+                    holdout: tuple[float, float] | None = None,
+                    curve_input: str | None = None) -> tuple[Any, ...]:
     """Stage 2 of ``stick_band="events"``: the linear terms of ``stage1`` fixed, the friction
     curve fitted on every row outside the stuck intervals (``stuck_rows``, from
     :func:`_stuck_rows`) up to ``t_cut`` (stage 1's boundary too), its one-sided limits at
@@ -642,18 +696,27 @@ def _friction_stage(stuck_rows: tuple[Any, np.ndarray, np.ndarray, Dataset], sta
     ev, t_full, stuck, ds = stuck_rows
     est, val = _split_at(ds, t_cut)
     # the band from the estimation part's events only: the validation part's judge it
-    band = static_band_from_events(ev.select(t_full[ev.stop] <= t_cut))
+    onset = t_full[ev.stop]
+    use = onset <= t_cut
+    if holdout is not None:
+        est = _without(est, holdout)
+        use &= ~((onset >= holdout[0]) & (onset <= holdout[1]))
+    band = static_band_from_events(ev.select(use))
     if not band.complete:
         raise DatasetError(
             f"{path}: stick_band='events' needs at least two slip onsets in each direction in the "
             f"estimation part; found {band.n_plus} positive and {band.n_minus} negative (stuck: "
             f"|{column}| < {ev.stick_velocity:.4g} for at least {ev.min_stuck:g} s)")
+    params = stage1.get_params()
+    if curve_input is not None:
+        # the curve on the measured velocity; the inertia as stage 1 found it on the derived one
+        inputs = [curve_input]
+        params.update(input_names=[curve_input, *linear], jump=[curve_input])
     cols = inputs + linear
     n_in = len(inputs)
     coef = np.asarray(stage1.linear_coef_, dtype=float)
     Xe, ye = est.matrix(cols), est.column(target)
     y_fric = ye - (Xe[:, n_in:] @ coef if linear else 0.0)
-    params = stage1.get_params()
     # the Stribeck velocity of the jump neuron, searched on the friction curve (linear terms fixed)
     probe = FSNNRegressor(**{**params, "n_linear": 0, "input_names": inputs})
     probe.fit(Xe[:, :n_in], y_fric)
@@ -705,7 +768,8 @@ def _friction_stage(stuck_rows: tuple[Any, np.ndarray, np.ndarray, Dataset], sta
         "inertia": {"rows": n_stage1, "what": "linear terms, least squares on the sliding samples "
                     "(the transitions' windows out)", "coefficients": dict(zip(linear, coef.tolist())),
                     "estimation_end_s": t_cut},
-        "friction": {"rows": len(est), "what": "friction curve on every estimation sample but the "
+        "friction": {"rows": len(est), "input": inputs[0],
+                     "what": "friction curve on every estimation sample but the "
                      f"{len(ev)} stuck intervals (|{column}| < {ev.stick_velocity:.4g} for >= "
                      f"{ev.min_stuck:g} s), linear terms fixed, one-sided limits at rest pinned "
                      "to the breakaway events", "n_stuck_rows": int(np.count_nonzero(stuck)),

@@ -136,6 +136,9 @@ class FitSpec:
         intervals, the static band from the breakaway events.
     min_stuck : float or None
         Shortest stuck interval of an event, s.
+    curve_input : str or None
+        With ``stick_band``: the column stage 2 fits the friction curve on (a measured
+        velocity; :func:`fsnn_toolbox.model.workflow.fit_log`'s ``curve_input``).
     learning_rate_fraction : float
         Delta-rule rate as a fraction of ``eta_max_sample`` (the paper: 0.25).
     delta_epochs : int
@@ -170,6 +173,7 @@ class FitSpec:
     stick_velocity: float | None = None
     stick_band: str | None = None
     min_stuck: float | None = None
+    curve_input: str | None = None
     learning_rate_fraction: float = DEFAULT_LEARNING_RATE_FRACTION
     delta_epochs: int = 20
     random_state: int = 0
@@ -538,6 +542,9 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
                           "it needs [fit].exclude_transitions, a [fit].jump input and method 'lstsq'")
     if fit.min_stuck is not None and fit.stick_band is None:
         raise ConfigError(f"{src}: [fit].min_stuck is only used with [fit].stick_band")
+    if fit.curve_input is not None and (fit.stick_band is None or len(fit.inputs) != 1):
+        raise ConfigError(f"{src}: [fit].curve_input is stage 2's input of the two-stage fit: it needs "
+                          "[fit].stick_band and one [fit].inputs")
 
     cl = doc.closed_loop or ClosedLoopTable.model_validate({})
     runs = []

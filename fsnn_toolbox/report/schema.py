@@ -84,6 +84,8 @@ class FitTable(Table):
     stick_band: Annotated[str, OneOf(("events",))] | None = Field(
         None, description="'events': the two-stage fit, the static band from the breakaway events")
     min_stuck: Pos = None
+    curve_input: str | None = Field(None, description="with stick_band: the measured velocity column "
+                                    "stage 2 fits the friction curve on")
     learning_rate_fraction: float | None = Field(None, gt=0, le=1, allow_inf_nan=False,
                                                  description="a finite number > 0 and <= 1")
     delta_epochs: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")

@@ -354,7 +354,7 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
     derived = d.time is not None and d.position is not None
     vel_name = d.velocity or f.inputs[0]
     # the log is loaded once: the fit's columns, the velocity axis and the true friction
-    extra = [c for c in (vel_name, d.truth) if c is not None]
+    extra = [c for c in (vel_name, d.truth, f.curve_input) if c is not None]
     need = [c for c in dict.fromkeys([f.target, *f.inputs, *f.linear, *extra])
             if not (derived and c in ("velocity", "acceleration"))]
     keep = set(need) | {c for c in (d.time, d.position) if c}  # the loaded columns' units
@@ -380,17 +380,17 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
     if f.select:
         from ..ident.select import default_criterion, select_hyperparameters
 
-        crit = default_criterion(d.time, d.position, f.linear)
-        sel_kw = {k: v for k, v in common.items() if k not in ("exclude_below", "exclude_transitions",
-                                                                "stick_velocity", "random_state",
-                                                                "learning_rate_fraction")}
+        crit = default_criterion(d.time, d.position, f.linear, f.stick_band)
+        sel_kw = {k: v for k, v in common.items() if k not in ("random_state", "learning_rate_fraction")}
+        two_sel = {"stick_band": f.stick_band, "min_stuck": f.min_stuck,
+                   "curve_input": f.curve_input} if f.stick_band else {}
         selection = select_hyperparameters(
             path, f.select, criterion=crit, time=d.time, cutoff=d.cutoff, edge=d.edge, decimate=d.decimate,
-            units={k: v for k, v in d.units.items() if k in keep} or None,
-            exclude_below=f.exclude_below, exclude_transitions=f.exclude_transitions, **sel_kw, **shaped)
+            units={k: v for k, v in d.units.items() if k in keep} or None, **sel_kw, **two_sel, **shaped)
         for k, v in selection.best.items():
             (common if k in common else shaped)[k] = v
-    two: dict[str, Any] = {"stick_band": f.stick_band, "min_stuck": f.min_stuck} if f.stick_band else {}
+    two: dict[str, Any] = ({"stick_band": f.stick_band, "min_stuck": f.min_stuck, "curve_input": f.curve_input}
+                           if f.stick_band else {})
     res = fit_dataset(loaded, method=f.method, epochs=f.delta_epochs, **common, **shaped, **two)
     # the delta rule's learning curve, projected onto the same shape (no smoothness: a
     # least-squares penalty)
@@ -413,7 +413,7 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
     lin = X[:, len(f.inputs):] @ model.linear_coef_ if f.linear else np.zeros_like(y)
     t = ds.column(d.time) if d.time else np.arange(len(y), dtype=float)
     grid_v = grid_f = None
-    if len(f.inputs) == 1 and vel_name == f.inputs[0]:
+    if len(res.inputs) == 1 and vel_name == res.inputs[0]:
         lo, hi = model.basis_.domain[0]
         grid_v = np.linspace(lo, hi, 801)
         Xg = np.zeros((grid_v.size, len(res.columns)))
