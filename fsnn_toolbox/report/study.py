@@ -386,7 +386,9 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
                    "curve_input": f.curve_input} if f.stick_band else {}
         selection = select_hyperparameters(
             path, f.select, criterion=crit, time=d.time, cutoff=d.cutoff, edge=d.edge, decimate=d.decimate,
-            units={k: v for k, v in d.units.items() if k in keep} or None, **sel_kw, **two_sel, **shaped)
+            units={k: v for k, v in d.units.items()
+                   if k in keep - {d.truth, d.velocity} | {f.curve_input, *f.inputs}} or None,
+            **sel_kw, **two_sel, **shaped)
         for k, v in selection.best.items():
             (common if k in common else shaped)[k] = v
     two: dict[str, Any] = ({"stick_band": f.stick_band, "min_stuck": f.min_stuck, "curve_input": f.curve_input}
