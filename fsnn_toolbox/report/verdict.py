@@ -12,6 +12,8 @@ can each fail.
   true friction where it has one, else the one-step residual) and ``simulation_fit`` (the
   replay of the logged loop under its own controller, or the free run).  A check the log
   does not allow is a *skipped* row that says why (it neither passes nor fails the verdict);
+  ``residual_input_independence`` is always shown that way, with its value: the golden tests
+  found it does not tell the poor fit from the true model (:data:`INDEPENDENCE_NOT_JUDGED`);
 * design: the checks of :func:`fsnn_toolbox.design.check_gains`;
 * closed loop, per adaptive run: ``weights_converged`` (the simulation's own convergence
   criterion, independent of the run's length), ``improvement_over_pd`` (RMS tracking error
@@ -35,7 +37,7 @@ from .._repr import short_repr
 
 __all__ = ["VerdictRow", "identification_rows", "closed_loop_rows", "weights_converged_of",
            "slip_mask", "whiteness_row", "independence_row", "stick_band_row", "low_speed_row",
-           "simulation_fit_row", "skipped_row", "filter_decimation"]
+           "simulation_fit_row", "skipped_row", "information_row", "filter_decimation"]
 
 
 @short_repr("section", "name", "value", "limit", "unit", "passed")
@@ -90,6 +92,23 @@ def skipped_row(section: str, name: str, limit: float, unit: str, relation: str,
     """A check the log does not allow: counted as passed, shown as skipped, with why."""
     return VerdictRow(section, name, math.nan, float(limit), unit, True, f"skipped: {why}",
                       relation, skipped=True)
+
+
+#: why ``residual_input_independence`` is shown but not judged
+INDEPENDENCE_NOT_JUDGED = (
+    "information only, not a verdict check: at the filter's decimation it does not tell the "
+    "deliberately poor fit (1 harmonic, no jump neuron) from the true model on the shipped "
+    "brake-wheel log nor on a second generated one (tests/test_verdict_golden.py); its least-"
+    "squares residual is a nonlinear function of the velocity nearly uncorrelated with it")
+
+
+def information_row(row: VerdictRow, why: str) -> VerdictRow:
+    """``row`` shown with its value but not judged (counted as passed, shown as skipped)."""
+    import dataclasses
+
+    verdict = "would pass" if row.passed else "would fail"
+    return dataclasses.replace(row, passed=True, skipped=True,
+                               detail=f"{why}; {verdict}: {row.detail}")
 
 
 def filter_decimation(fs: float, cutoff: float | None) -> int:
@@ -347,8 +366,9 @@ def identification_rows(recipe: Any, fp: Any, evidence: dict[str, Any] | None = 
                          f"one-step FIT on the {where}: {why}"))
         rows.append(_row(sec, "residual_whiteness", math.nan, vs.whiteness_max_fraction, "", "<=",
                          f"residual autocorrelation of the {where}: {why}"))
-        rows.append(_row(sec, "residual_input_independence", math.nan, vs.whiteness_max_fraction,
-                         "", "<=", f"residual-input cross-correlation of the {where}: {why}"))
+        rows.append(skipped_row(sec, "residual_input_independence", vs.whiteness_max_fraction, "", "<=",
+                                f"residual-input cross-correlation of the {where}: {why} "
+                                f"(and {INDEPENDENCE_NOT_JUDGED})"))
     else:
         m = fit_metrics(fp.y[sel], fp.y_hat[sel])
         rows.append(_row(
@@ -360,9 +380,10 @@ def identification_rows(recipe: Any, fp: Any, evidence: dict[str, Any] | None = 
         rows.append(whiteness_row(e, decimation=dec, lags=lags,
                                   max_fraction=vs.whiteness_max_fraction, what=what))
         rows[-1].detail += ev.get("decimation_why", "")
-        rows.append(independence_row(e, fp.velocity[sel], decimation=dec, lags=lags,
-                                     max_fraction=vs.whiteness_max_fraction, what=what,
-                                     input_name=fp.velocity_name))
+        rows.append(information_row(
+            independence_row(e, fp.velocity[sel], decimation=dec, lags=lags,
+                             max_fraction=vs.whiteness_max_fraction, what=what,
+                             input_name=fp.velocity_name), INDEPENDENCE_NOT_JUDGED))
     lin = list(recipe.fit.linear)
     if "acceleration" in lin:
         j_hat = float(fp.result.model.linear_coef_[lin.index("acceleration")])
