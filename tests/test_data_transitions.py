@@ -74,7 +74,7 @@ def test_brake_wheel_inertia_within_2_percent_without_the_transitions() -> None:
     j1 = without.model.linear_coef_[0] / J_TRUE - 1
     assert j0 > 0.2                         # +68 % with the transitions in the regression
     assert abs(j1) < 0.02                   # within 2 % without them (measured -0.90 %)
-    assert without.n_transitions == 48
+    assert without.n_transitions == 59      # the periodic log (48 on the earlier one)
     assert without.n_excluded_transitions == without.n_excluded > 0
     assert without.document["data"]["exclude_transitions"] == 0.05
     assert len(without.dataset) == len(with_them.dataset) - without.n_excluded_transitions
@@ -87,7 +87,7 @@ def test_cli_exclude_transitions(tmp_path: Path, capsys: pytest.CaptureFixture[s
             str(tmp_path / "m.json")]
     assert main([*args, "--exclude-transitions", "0.05", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["n_transitions"] == 48 and d["n_excluded_transitions"] > 0
+    assert d["n_transitions"] == 59 and d["n_excluded_transitions"] > 0
     assert abs(d["linear"]["acceleration"] / J_TRUE - 1) < 0.02
     assert main([*args, "--exclude-transitions", "0.05"]) == 0
     out = capsys.readouterr().out

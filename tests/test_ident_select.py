@@ -5,6 +5,8 @@ criterion (every iterate keeps the shape)."""
 from __future__ import annotations
 
 import json
+import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -103,3 +105,57 @@ def test_shaped_simulation_criterion_keeps_the_shape(axis_log):
     # the least-squares start is not the simulation optimum: the refinement must lower the
     # criterion, not merely keep it (measured 5.83e-5 -> 1.30e-5, a factor 4.5)
     assert info.cost_end < 0.5 * info.cost_start
+
+
+BRAKE = Path(__file__).resolve().parents[1] / "datasets" / "brake_wheel.csv"
+TWO_STAGE = dict(target="tau_Nm", inputs=["velocity"], linear=["acceleration"], time="t_s",
+                 position="q_rad", cutoff=50.0, form="tensor", jump=["velocity"], jump_kind="stribeck",
+                 exclude_transitions=0.05, stick_band="events", curve_input="omega_rad_s")
+
+
+@pytest.mark.slow
+def test_selection_with_the_two_stage_fit_never_sees_the_held_back_part(tmp_path):
+    """--select with exclude_transitions and stick_band: each fold is the whole two-stage fit
+    with the block held out; the held-back part's torque (after the estimation part's end) can
+    be replaced by noise without changing a score (its motion stays: the exclusions and the
+    80 % split count the rows the motion decides)."""
+    from fsnn_toolbox.ident.select import default_criterion
+
+    assert default_criterion("t_s", "q_rad", ["acceleration"], "events") == "equation"
+    cand = {"harmonics": [2, 5]}
+    a = select_hyperparameters(BRAKE, cand, criterion="equation", n_folds=3, **TWO_STAGE)
+    assert a.best["n_harmonics"] in (2, 5) and len(a.table) == 2
+    assert all(len(r["folds"]) == 3 and all(math.isfinite(x) for x in r["folds"]) for r in a.table)
+    assert a.table[0]["score"] != a.table[1]["score"]
+    t_end = a.estimation_span[1]
+    assert t_end < 0.8 * 25.0
+    lines = BRAKE.read_text().splitlines()
+    t = np.array([float(ln.split(",", 1)[0]) for ln in lines[1:]])
+    # the torque (and the true friction) after the estimation part's end replaced by noise
+    first = 1 + int(np.searchsorted(t, t_end, side="right"))
+    rng = np.random.default_rng(1)
+    rest = [",".join(lines[i].split(",")[:3]) + f",{rng.normal():.6f},{rng.normal():.6f}"
+            for i in range(first, len(lines))]
+    other = tmp_path / "scrambled.csv"
+    other.write_text("\n".join(lines[:first] + rest) + "\n")
+    b = select_hyperparameters(other, cand, criterion="equation", n_folds=3, **TWO_STAGE)
+    assert b.estimation_span == a.estimation_span
+    assert [r["score"] for r in a.table] == pytest.approx([r["score"] for r in b.table], rel=1e-6)
+
+
+def test_holdout_leaves_a_block_out_of_both_stages():
+    from fsnn_toolbox.model.workflow import fit_dataset, load_fit_data
+
+    kw = {k: v for k, v in TWO_STAGE.items() if k not in ("time", "position", "cutoff")}
+    ds = load_fit_data(BRAKE, target="tau_Nm", inputs=["velocity"], linear=["acceleration"], time="t_s",
+                       position="q_rad", cutoff=50.0, extra_columns=["omega_rad_s"])
+    kw["n_harmonics"] = 3
+    whole = fit_dataset(ds, **kw)
+    part = fit_dataset(ds, **kw, holdout=(2.0, 8.0))
+    assert part.n_estimation < whole.n_estimation
+    assert part.stages["inertia"]["rows"] < whole.stages["inertia"]["rows"]
+    assert part.stick_band.n_plus + part.stick_band.n_minus < whole.stick_band.n_plus + whole.stick_band.n_minus
+    assert part.n_validation == whole.n_validation
+    assert part.model.linear_coef_[0] != whole.model.linear_coef_[0]
+    with pytest.raises(ParameterError, match="holdout"):
+        fit_dataset(ds, **kw, holdout=(3.0, 1.0))

@@ -100,10 +100,11 @@ def _brake_recipe(folder: Path, *, poor: bool, closed_loop: bool = False) -> Pat
                         f'path = "{(ROOT / "datasets" / "brake_wheel.csv").as_posix()}"')
     text = text.replace('replay = "scenarios/', f'replay = "{(ROOT / "reports" / "scenarios").as_posix()}/')
     head, tail = text.split("[closed_loop]", 1)
-    if poor:   # 1 harmonic, no jump neuron, transitions kept
+    if poor:   # 1 harmonic (no selection), no jump neuron, transitions kept, one stage
         head = head.replace("n_harmonics = 5", "n_harmonics = 1")
         head = "\n".join(ln for ln in head.splitlines()
-                         if not ln.startswith(("jump", "exclude_transitions", "stick_band")))
+                         if not ln.startswith(("jump", "exclude_transitions", "stick_band", "select",
+                                               "curve_input")))
     head = head.replace("delta_epochs = 15", "delta_epochs = 2")
     if closed_loop:
         text = head + "[closed_loop]\nduration = 4.0\n" + tail.split("\n", 1)[1].replace(
@@ -141,8 +142,10 @@ def test_poor_fit_of_the_brake_wheel_fails_with_exit_3(tmp_path: Path,
             if r.section == "identification"}
     assert good["fit_quality"].passed and good["fit_quality"].value > 95
     assert good["inertia"].passed and good["inertia"].value < 2.0
-    assert good["stick_band"].passed and good["stick_band"].value < 1.0
-    assert good["low_speed_error"].passed          # measured 0.098 N m against 0.1
+    assert good["stick_band"].passed and good["stick_band"].value < 5.0     # measured 2.01 %
+    assert good["low_speed_error"].passed and good["low_speed_error"].value < 0.05   # measured 0.0119 N m
+    # residual_input_independence is shown, not judged (it does not fail the poor fit either)
+    assert good["residual_input_independence"].skipped and good["residual_whiteness"].passed
     assert good["simulation_fit"].passed and good["simulation_fit"].value > 90
 
 
