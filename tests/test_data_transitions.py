@@ -72,8 +72,8 @@ def test_brake_wheel_inertia_within_2_percent_without_the_transitions() -> None:
     without = fit_log(LOG, **FIT, exclude_transitions=0.05)
     j0 = with_them.model.linear_coef_[0] / J_TRUE - 1
     j1 = without.model.linear_coef_[0] / J_TRUE - 1
-    assert j0 > 0.2                         # +68 % with the transitions in the regression
-    assert abs(j1) < 0.02                   # within 2 % without them (measured -0.90 %)
+    assert j0 > 0.2                         # +89 % with the transitions in the regression
+    assert abs(j1) < 0.02                   # within 2 % without them (measured +0.33 %)
     assert without.n_transitions == 59      # the periodic log (48 on the earlier one)
     assert without.n_excluded_transitions == without.n_excluded > 0
     assert without.document["data"]["exclude_transitions"] == 0.05
@@ -91,7 +91,7 @@ def test_cli_exclude_transitions(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert abs(d["linear"]["acceleration"] / J_TRUE - 1) < 0.02
     assert main([*args, "--exclude-transitions", "0.05"]) == 0
     out = capsys.readouterr().out
-    assert "within +-0.05 s of 48 stick/slip transitions" in out
+    assert "within +-0.05 s of 59 stick/slip transitions" in out
     assert main([*args, "--exclude-transitions", "-1"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "seconds" in err

@@ -74,8 +74,8 @@ def two_stage(loaded):  # noqa: ANN001, ANN201
 def test_two_stage_band_on_the_shipped_log(two_stage, tmp_path) -> None:  # noqa: ANN001
     fs = TRUE["friction"]["fs"] * TRUE["normal_force"]
     b = two_stage.stick_band
-    assert b.complete and b.n_plus + b.n_minus >= 15      # the estimation part's: 9 + 8
-    # within 2 % of the generator's +-1.2 N m (measured 1.192 / -1.197); the old fit: +-0.02
+    assert b.complete and b.n_plus + b.n_minus >= 15      # the estimation part's: 12 + 11
+    # within 2 % of the generator's +-1.2 N m (measured 1.197 / -1.197); the old fit: +-0.02
     assert abs(b.f0_plus / fs - 1) < 0.02 and abs(-b.f0_minus / fs - 1) < 0.02
     assert 0 < b.ci95_plus[1] - b.ci95_plus[0] < 0.05
     # the inertia is stage 1's (sliding samples, transitions out)
