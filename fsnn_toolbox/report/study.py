@@ -382,8 +382,8 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
 
         crit = default_criterion(d.time, d.position, f.linear, f.stick_band)
         sel_kw = {k: v for k, v in common.items() if k not in ("random_state", "learning_rate_fraction")}
-        two_sel = {"stick_band": f.stick_band, "min_stuck": f.min_stuck,
-                   "curve_input": f.curve_input} if f.stick_band else {}
+        two_sel: dict[str, Any] = ({"stick_band": f.stick_band, "min_stuck": f.min_stuck,
+                                    "curve_input": f.curve_input} if f.stick_band else {})
         selection = select_hyperparameters(
             path, f.select, criterion=crit, time=d.time, cutoff=d.cutoff, edge=d.edge, decimate=d.decimate,
             units={k: v for k, v in d.units.items()
