@@ -217,3 +217,21 @@ def test_exported_c_has_the_events_band(two_stage, tmp_path) -> None:  # noqa: A
         out.append(lib.bw_predict(x.ctypes.data_as(ctypes.POINTER(ctypes.c_double))))
     b = two_stage.stick_band
     assert out[0] == pytest.approx(b.f0_minus, abs=1e-9) and out[1] == pytest.approx(b.f0_plus, abs=1e-9)
+
+
+def test_cli_curve_input(tmp_path, capsys) -> None:  # noqa: ANN001
+    from fsnn_toolbox.cli import main
+
+    args = ["fit", str(LOG), "--target", "tau_Nm", "--input", "velocity", "--linear", "acceleration",
+            "--time", "t_s", "--position", "q_rad", "--cutoff", "50", "--harmonics", "5", "--form", "tensor",
+            "--jump", "velocity", "--jump-kind", "stribeck", "--exclude-transitions", "0.05",
+            "--stick-band", "events", "-o", str(tmp_path / "m.json")]
+    assert main([*args, "--curve-input", "omega_rad_s", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["inputs"] == ["omega_rad_s"] and d["stages"]["friction"]["input"] == "omega_rad_s"
+    assert d["stages"]["inertia"]["input"] == "velocity"
+    assert main([*args, "--curve-input", "omega_rad_s"]) == 0
+    assert "transitions (stuck: |velocity|" in capsys.readouterr().out
+    assert main([*args, "--curve-input", "nope"]) == 2
+    err = capsys.readouterr().err
+    assert "no column 'nope'" in err and "Traceback" not in err and len(err.strip().splitlines()) == 1

@@ -194,7 +194,8 @@ def _human(ident, selected=None, validation=None, *, out: str) -> str:  # noqa: 
         lines.append(
             f"  dropped {d['n_excluded_transitions']} samples within +-"
             f"{res.document['data']['exclude_transitions']:g} s of {d['n_transitions']} stick/slip "
-            f"transitions (stuck: |{res.inputs[0]}| < {d['stick_velocity']:.4g})"
+            f"transitions (stuck: |{res.stages.get('inertia', {}).get('input', res.inputs[0])}| < "
+            f"{d['stick_velocity']:.4g})"
         )
     if res.stick_band is not None:
         lines.append(f"  {res.stick_band.summary(tu)}")

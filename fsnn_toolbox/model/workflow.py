@@ -708,6 +708,7 @@ def _friction_stage(stuck_rows: tuple[Any, np.ndarray, np.ndarray, Dataset], sta
             f"estimation part; found {band.n_plus} positive and {band.n_minus} negative (stuck: "
             f"|{column}| < {ev.stick_velocity:.4g} for at least {ev.min_stuck:g} s)")
     params = stage1.get_params()
+    stage1_input = inputs[0]
     if curve_input is not None:
         # the curve on the measured velocity; the inertia as stage 1 found it on the derived one
         inputs = [curve_input]
@@ -765,7 +766,8 @@ def _friction_stage(stuck_rows: tuple[Any, np.ndarray, np.ndarray, Dataset], sta
         model.weights_ = np.ascontiguousarray(sol[: nb + coef.size])
     model.jump_effect_ = None  # the unconstrained fit's figure: not this solution's
     stages = {
-        "inertia": {"rows": n_stage1, "what": "linear terms, least squares on the sliding samples "
+        "inertia": {"rows": n_stage1, "input": stage1_input,
+                    "what": "linear terms, least squares on the sliding samples "
                     "(the transitions' windows out)", "coefficients": dict(zip(linear, coef.tolist())),
                     "estimation_end_s": t_cut},
         "friction": {"rows": len(est), "input": inputs[0],
