@@ -168,7 +168,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    "on the estimation part only (e.g. harmonics=3..12, ridge=0,1e-3,1e-1; repeatable: "
                    "their product is searched); scored by the free-run simulation error of each left-out "
                    "block when --time and --position are given and --linear has acceleration, else by "
-                   "the one-step error")
+                   "the one-step error (always with --stick-band: each fold is then the whole two-stage "
+                   "fit with the block held out)")
     p.add_argument("--select-folds", type=int, default=5, metavar="K",
                    help="contiguous blocks of the estimation part for --select (default 5)")
     p.add_argument("--validate", action="append", default=[], type=input_path, metavar="OTHER.csv",
