@@ -299,3 +299,16 @@ def test_checks_the_log_cannot_support_are_skipped_not_failed() -> None:
     bad = low_speed_row(np.full(10, 2.0), velocity_limit=0.1, stick_velocity=0.01, limit=1.0, unit="N m",
                         against="the true friction", velocity_name="v")
     assert not bad.skipped and not bad.passed and bad.value == pytest.approx(2.0)
+
+
+def test_the_count_names_rows_not_judged_apart() -> None:
+    from fsnn_toolbox.report.verdict import VerdictRow, count_line, information_row, skipped_row
+
+    ok = VerdictRow("identification", "fit_quality", 99.0, 90.0, "%", True, "", ">=")
+    bad = VerdictRow("identification", "inertia", 3.0, 2.0, "%", False, "", "<=")
+    info = information_row(VerdictRow("identification", "x", 0.5, 0.2, "", False, "", "<="), "why")
+    skip = skipped_row("identification", "y", 0.2, "", "<=", "no log")
+    assert count_line([ok, ok]) == "2 of 2 checks passed"
+    assert count_line([ok, bad]) == "1 of 2 checks passed"
+    # a row shown as information (it would fail) or skipped is neither a pass nor a check
+    assert count_line([ok, bad, info, skip]) == "1 of 2 checks passed, 2 not judged"

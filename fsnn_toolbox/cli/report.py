@@ -38,6 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..report import build_report
+    from ..report.verdict import count_line
     from ._common import compile_notice, emit
 
     t0 = time.perf_counter()
@@ -92,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
 
     def human() -> str:
         lines = [f"{st.recipe.title}: verdict {st.verdict} "
-                 f"({sum(r.passed for r in st.verdict_rows)} of {len(st.verdict_rows)} checks passed)"]
+                 f"({count_line(st.verdict_rows)})"]
         for r in st.verdict_rows:
             # every identification check (it says where friction matters), the others when failed
             if getattr(r, "skipped", False):
@@ -134,6 +135,7 @@ def _robot_recipe(path: str) -> dict | None:
 
 def _robot_report(args: argparse.Namespace, doc: dict, formats: list[str], say) -> int:  # noqa: ANN001
     from ..report.robotreport import build_robot_report, robot_report_files
+    from ..report.verdict import count_line
     from ._common import emit
     from ._guard import guard_outputs
 
@@ -147,7 +149,7 @@ def _robot_report(args: argparse.Namespace, doc: dict, formats: list[str], say) 
     payload = out.to_dict()
 
     def human() -> str:
-        lines = [f"{out.name}: verdict {out.verdict} ({sum(r.passed for r in out.rows)} of {len(out.rows)} checks passed)"]
+        lines = [f"{out.name}: verdict {out.verdict} ({count_line(out.rows)})"]
         for r in out.rows:
             if not r.passed:
                 lines.append(f"  FAIL {r.joint} {r.name}: {r.value:.4g} {r.unit} (must be {r.relation} {r.limit:.4g})")

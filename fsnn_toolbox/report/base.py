@@ -272,11 +272,12 @@ def fmt_text(x: Any, nd: int = 4) -> str:
 @functools.lru_cache(maxsize=1)
 def env() -> Any:
     """The report's Jinja2 environment (autoescaped, strict, the package's templates;
-    filters ``unit``, ``num`` (:func:`fmt`) and ``fit_note``)."""
+    filters ``unit``, ``num`` (:func:`fmt`), ``fit_note`` and ``count_line``)."""
     import jinja2
 
     from ..data.units import show_unit
     from .notes import fit_note
+    from .verdict import count_line
 
     e = jinja2.Environment(
         loader=jinja2.PackageLoader("fsnn_toolbox.report", "templates"),
@@ -288,6 +289,7 @@ def env() -> Any:
     e.filters["unit"] = show_unit  # '' -> "unknown unit", never a guessed one
     e.filters["num"] = fmt
     e.filters["fit_note"] = fit_note
+    e.filters["count_line"] = count_line  # "18 of 18 checks passed, 1 not judged"
     return e
 
 
