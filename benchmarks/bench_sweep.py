@@ -12,7 +12,8 @@ level, K_v, lambda, the learning-rate fraction and the plant inertia.
    already running (its address passed as ``scheduler``), so the figure is the per-chunk
    overhead (serialisation, scheduling, result transfer); the local sweep is timed again
    after it (the machine is shared) and the overhead is against the mean of both local
-   times; then once more with ``scheduler="local"`` (cluster start included).
+   times; then once more with ``scheduler="local"`` (cluster start included: worker threads
+   in this process, the default) and with ``processes=True`` (worker processes).
    the issue's goal is < 10 % at 10^4 runs.  The tables must be identical bit for bit.
 4. Interrupt and resume: ``fsnn sweep`` in a subprocess, SIGINT once 40 % of the chunk
    files are on disk, then the same command again: the finished chunks are reused and the table
@@ -136,10 +137,17 @@ def main() -> None:
           f"{c_client:.1f} s in the client = {c_workers + c_client:.1f} s: CPU overhead "
           f"{100 * ((c_workers + c_client) / c_ref - 1):+.1f} %")
     t = time.perf_counter()
-    dsk2 = run_sweep(spec, out / "dask_start", scheduler="local", workers=2)
+    dsk2 = run_sweep(spec, out / "dask_start", scheduler="local")
     t_dask2 = time.perf_counter() - t
-    print(f"   with --scheduler local (cluster start included): {t_dask2:.1f} s, overhead "
-          f"{100 * (t_dask2 / t_ref - 1):+.1f} %; tables identical: {dsk2.runs.equals(loc.runs)}")
+    print(f"   with --scheduler local (cluster start included; {dsk2.scheduler}): {t_dask2:.1f} s, "
+          f"overhead {100 * (t_dask2 / t_ref - 1):+.1f} % (goal < 10 %); tables identical: "
+          f"{dsk2.runs.equals(loc.runs)}")
+    t = time.perf_counter()
+    dsk3 = run_sweep(spec, out / "dask_start_proc", scheduler="local", workers=2, processes=True)
+    t_dask3 = time.perf_counter() - t
+    print(f"   with --scheduler local --processes (cluster start included; {dsk3.scheduler}): "
+          f"{t_dask3:.1f} s, overhead {100 * (t_dask3 / t_ref - 1):+.1f} %; tables identical: "
+          f"{dsk3.runs.equals(loc.runs)}; load average {os.getloadavg()[0]:.2f}")
 
     # 4. interrupt and resume through the CLI
     if not a.skip_resume:

@@ -223,3 +223,51 @@ def test_every_accumulator_bit_identical():
     assert a.acc.tobytes() == b.acc.tobytes()
     assert a.status.tobytes() == b.status.tobytes()
     assert np.array(a.weights).tobytes() == np.array(b.weights).tobytes()
+
+
+def test_leak_free_update_keeps_the_sign_of_zero():
+    """Lanes without leakage (sigma = kappa = 0) take an update without the ``sigma W``
+    term; that gives the same bits except where a weight is -0.0, so a run starting from
+    -0.0 weights goes the general way.  Here r(0) = 0 exactly (q(0) = q_d(0), q'(0) =
+    q_d'(0)), so phi r is -0.0 where phi < 0: the term matters at the first step."""
+    base = _short(load_scenario("paper_n2"), 0.2, 1e-3)
+    pk = pack_scenario(base)
+    amp, om = float(pk.rp[2]), float(pk.rp[3])
+    assert pk.rp[0] == 0.0 and pk.rp[4] == 0.0  # q_d = A sin(om t): q_d(0) = 0, q_d'(0) = A om
+    nw = pk.w0.size
+    start = base.with_overrides({"initial.q": 0.0, "initial.q_dot": 0.0 + amp * om * 1.0})
+    neg0 = start.with_overrides({"controller.initial_weights": [-0.0] * nw})
+    runs = [start, neg0, neg0.with_overrides({"controller.kv": 2.5}), start.with_overrides({"law.sigma": 0.1})]
+    a, b = _both(runs)
+    _same(a, b)
+    # the two updates do differ on such a weight: the guard is needed
+    p, r, h, w = -0.5, 0.0, 1e-3, -0.0
+    general = w + h * (p * r - 0.0 * w)
+    leak_free = w + h * (p * r)
+    assert np.float64(general).tobytes() != np.float64(leak_free).tobytes()
+
+
+def test_vectorised_rule_is_the_per_run_rule():
+    """run_batch's mask over stacked runs (_ok_mask) is batch_major_ok run by run, and says
+    no where the rule does (per-weight gains, integral action, RK4)."""
+    from fsnn_toolbox.sim.batch import stack_runs
+
+    rng = np.random.default_rng(3)
+    base = _short(load_scenario("paper_n2"), 0.2, 1e-3)
+    packs = [pack_scenario(s) for s in _random_runs(rng, base, 12)]
+    st = stack_runs(packs)
+    gains = st.gains.copy()
+    gains[3, 5] *= 1.5  # one weight with its own gain: not one gain for all
+    cp = st.cp.copy()
+    ckind = st.ckind.copy()
+    ckind[4] = 8  # the cascade + FSNN: taken without integral action ...
+    ckind[5] = 8
+    if cp.shape[1] <= 6:
+        cp = np.hstack([cp, np.zeros((cp.shape[0], 7 - cp.shape[1]))])
+    cp[5, 6] = 0.3  # ... not with it
+    for mode in (0, 1, 2):
+        mask = BM._ok_mask(mode, ckind, cp, st.fkind, gains)
+        rule = [BM.batch_major_ok(mode, int(ckind[i]), cp[i], int(st.fkind[i]), gains[i]) for i in range(len(packs))]
+        assert mask.tolist() == rule
+    assert mask[0] and not mask[3] and mask[4] and not mask[5]
+    assert not BM._ok_mask(1, ckind, cp, st.fkind, gains).any()

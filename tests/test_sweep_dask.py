@@ -55,9 +55,14 @@ def test_local_cluster_two_workers_matches_local(tmp_path):
 @pytest.mark.slow
 def test_scheduler_local_starts_and_stops_a_cluster(tmp_path):
     spec = sweep_from_dict({**SPEC, "sweep": {**SPEC["sweep"], "samples": 1, "chunk_size": 1}}, source="d.toml")
-    res = run_sweep(spec, tmp_path, scheduler="local", workers=2)
+    res = run_sweep(spec, tmp_path, scheduler="local", workers=2, processes=True)
     assert res.scheduler == "dask LocalCluster (2 worker processes x 1 thread)"
-    pd.testing.assert_frame_equal(res.runs, run_chunk(spec, 0, spec.n_runs), check_exact=True)
+    ref = run_chunk(spec, 0, spec.n_runs)
+    pd.testing.assert_frame_equal(res.runs, ref, check_exact=True)
+    # the default: worker threads in this process (the kernel runs without the GIL)
+    thr = run_sweep(spec, tmp_path / "threads", scheduler="local", workers=3)
+    assert thr.scheduler == "dask LocalCluster (3 worker threads in this process)" and thr.chunks_run == spec.n_chunks
+    pd.testing.assert_frame_equal(thr.runs, ref, check_exact=True)
 
 
 def test_unreachable_scheduler_is_a_config_error(tmp_path):

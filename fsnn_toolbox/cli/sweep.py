@@ -15,7 +15,8 @@ DESCRIPTION = (
     "the same spec hash are skipped). Writes DIR/<name>/runs.parquet (runs.csv without "
     "pyarrow: one row per run, parameters and figures) and DIR/<name>/summary.json (worst "
     "cases, fraction meeting the spec, rank-correlation sensitivity, where the computed "
-    "bounds hold). --scheduler local starts a Dask LocalCluster of --workers processes; "
+    "bounds hold). --scheduler local starts a Dask LocalCluster of --workers threads in this "
+    "process (--processes: worker processes); "
     "--scheduler tcp://HOST:PORT uses a running Dask cluster; results are the same bit for "
     "bit as the local path."
 )
@@ -56,8 +57,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="run the chunks on Dask: 'local' starts a LocalCluster, otherwise the "
                         "address of a running scheduler (needs the dask extra)")
     p.add_argument("--workers", type=_workers, metavar="N",
-                   help="numba threads (local, default every core) or LocalCluster worker "
-                        "processes (default 2)")
+                   help="numba threads (local, default every core) or LocalCluster workers "
+                        "(threads: default one more than the cores; --processes: default 2)")
+    p.add_argument("--processes", action="store_true",
+                   help="with --scheduler local: worker processes instead of threads (each starts "
+                        "an interpreter and loads the kernels)")
     p.add_argument("--allow-long", action="store_true",
                    help="run even past the per-run limits of fsnn simulate and the total step limit")
     p.add_argument("--connect-timeout", type=_timeout, default=20.0, metavar="S",
@@ -100,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
 
     res = run_sweep(spec, Path(args.out), scheduler=args.scheduler, workers=args.workers,
                     fmt=args.fmt, progress=update, connect_timeout=args.connect_timeout,
-                    allow_long=args.allow_long)
+                    allow_long=args.allow_long, processes=args.processes)
 
     def human() -> str:
         head = (f"{spec.n_runs} runs in {spec.n_chunks} chunks ({res.chunks_run} run now, "

@@ -16,9 +16,17 @@ states...) this module runs ``LANES`` runs side by side instead:
 * ``W . phi`` is fused with the weight update in one pass over ``W``: the dot product only
   reads the old weights and the update ``W += dt F (phi r - sigma W)`` does not depend on
   it, and each lane keeps the single-run kernel's four partial sums in the same order;
-* the rest of the step (the controller's PD and inverse-dynamics terms, the exact plant
-  step, the metrics at the log instants, the stop checks) is the single-run kernel's own
-  code, called per lane (``plant_step``, ``signal_eval``, ``_friction_actual``).
+  a block whose runs have no leakage (``sigma = kappa = 0``, the paper's law) takes the
+  update without the ``sigma W`` term, which gives the same bits (the argument is in
+  :func:`_block`) for a third less work per weight;
+* the rest of the step is the single-run kernel's own code, called per lane: the
+  controller's law without its network term (``control_law`` of the kind without the
+  FSNN, 2 for 3 and 7 for 8, with no torque limit; the network's term and the limit are
+  added after the fused pass, as ``control_law`` does), the exact plant step
+  (``plant_step``), the signals (``signal_eval``), the metrics at the log instants
+  (``_friction_actual``, ``accumulate``).  The weight law's dead zone, leakage and
+  projection are ``_adapt``'s, written lane-major (``_adapt`` updates one run's weight
+  vector; called per lane it would give up the pass over lanes).
 
 So every run's floating-point operations are those of the single-run kernel, in the same
 order, and the results (metrics, status, final weights) are bit-identical to it
@@ -89,6 +97,19 @@ def batch_major_ok(mode: int, ckind: int, cp: np.ndarray, fkind: int, gains: np.
     return ckind == L.CK_CASCADE_FSNN and not (cp.shape[0] > L.CP_KI and cp[L.CP_KI] != 0.0)
 
 
+def _ok_mask(mode: int, ckind: np.ndarray, cp: np.ndarray, fkind: np.ndarray,
+             gains: np.ndarray) -> np.ndarray:
+    """:func:`batch_major_ok` for every run of stacked arrays at once (a leading run axis;
+    ``cp`` zero-padded, so a run without the integral-gain entry reads 0 there)."""
+    n = ckind.shape[0]
+    if mode not in (L.MODE_CONTINUOUS, L.MODE_SAMPLED) or gains.shape[1] == 0:
+        return np.zeros(n, dtype=bool)
+    g = np.ascontiguousarray(gains, dtype=np.float64).view(np.int64)
+    ok = np.all(g == g[:, :1], axis=1) & (fkind != K.FK_MODEL)
+    ki = cp[:, L.CP_KI] != 0.0 if cp.shape[1] > L.CP_KI else np.zeros(n, dtype=bool)
+    return ok & ((ckind == L.CK_PD_FSNN) | ((ckind == L.CK_CASCADE_FSNN) & ~ki))
+
+
 @nb.njit(_nrt=False, cache=True, nogil=True, inline="always")
 def _lanes_shared(wi, hg, sp, r, sg, p):  # pragma: no cover
     """One neuron ``i`` for every lane, ``phi_i = p`` shared: ``sp += W_i p`` (the dot
@@ -109,10 +130,30 @@ def _lanes_own(wi, hg, sp, r, sg, pi):  # pragma: no cover
         wi[l] = wo + hg[l] * (p * r[l] - sg[l] * wo)
 
 
+@nb.njit(_nrt=False, cache=True, nogil=True, inline="always")
+def _lanes_shared0(wi, hg, sp, r, p):  # pragma: no cover
+    """:func:`_lanes_shared` for lanes without leakage (``sigma = kappa = 0``): the same
+    bits without the ``sigma W`` term (see :func:`_block`), a third less work per weight."""
+    for l in range(wi.shape[0]):
+        wo = wi[l]
+        sp[l] += wo * p
+        wi[l] = wo + hg[l] * (p * r[l])
+
+
+@nb.njit(_nrt=False, cache=True, nogil=True, inline="always")
+def _lanes_own0(wi, hg, sp, r, pi):  # pragma: no cover
+    """:func:`_lanes_own` for lanes without leakage (as :func:`_lanes_shared0`)."""
+    for l in range(wi.shape[0]):
+        wo = wi[l]
+        p = pi[l]
+        sp[l] += wo * p
+        wi[l] = wo + hg[l] * (p * r[l])
+
+
 @nb.njit(_nrt=False, cache=True, nogil=True)
 def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
            center, omega, lo, hi, nh, form, jidx, jkind, jvs, tb, tf, fx, x0, w, acc, status, VTR, jb,
-           shared, W, WK, PHI, S, HG, R, SG, U, ACT, X, CL, RS, DS, TMP, work, phi1, xin):  # pragma: no cover
+           shared, W, WK, PHI, S, HG, R, SG, U, ACT, X, CL, PPI, RS, DS, TMP, work, phi1, xin):  # pragma: no cover
     """Run the lanes ``idx`` (run indices) of one block to the end.
 
     Work arrays (allocated by the caller): ``W, WK, PHI`` (nw, nl) (``WK``: the weights of
@@ -137,6 +178,12 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
     n4 = nw - nw % 4
     nin = xsel.shape[0]
     any_proj = False
+    # no leakage in any lane (sigma = kappa = 0) and no weight -0.0 at the start: then
+    # sigma W is +-0 and p r - (+-0) differs from p r only in the sign of a zero, which
+    # changes W only where W is -0.0, and a weight becomes -0.0 only from -0.0 (x + y is
+    # -0.0 only when both are); so the update without the term gives the same bits
+    # (a run that goes non-finite stops and is run again by the per-run kernel)
+    leak_free = True
     for l in range(nl):
         j = idx[l]
         X[l, L.X_Q] = x0[j, L.X_Q]
@@ -144,6 +191,10 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
         X[l, L.X_Z] = x0[j, L.X_Z]
         for i in range(nw):
             W[i, l] = w[j, i]
+            if w[j, i] == 0.0 and math.copysign(1.0, w[j, i]) < 0.0:
+                leak_free = False
+        if lawp[j, L.LAW_SIGMA] != 0.0 or lawp[j, L.LAW_KAPPA] != 0.0:
+            leak_free = False
         HG[l] = dt_w * gains[j, 0]
         for i in range(acc.shape[1]):
             acc[j, i] = 0.0
@@ -152,6 +203,9 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
         status[j, L.ST_CODE] = 0.0
         status[j, L.ST_TIME] = 0.0
         ACT[l] = 1.0
+        for i in range(pp.shape[1]):
+            PPI[l, i] = pp[j, i]
+        PPI[l, L.PP_TAU_MAX] = math.inf
         if lawp[j, L.LAW_W_MAX] > 0.0:
             any_proj = True
     j0 = idx[0]
@@ -170,30 +224,16 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
         for l in range(nl):
             K.signal_eval(dkind[idx[l]], dp[idx[l]], t, DS[l])
         if is_sample:
-            # the controller without its FSNN term (control_law's code for kinds 3 and 8)
+            # the controller without its FSNN term: the single-run kernel's control_law for
+            # the kind without the network (2 for 3, 7 for 8) and no torque limit (PPI: the
+            # run's pp with tau_max = inf); the network's term and the limit follow below
             for l in range(nl):
                 j = idx[l]
-                q = X[l, L.X_Q]
-                v = X[l, L.X_V]
-                kv = cp[j, L.CP_KV]
-                lam = cp[j, L.CP_LAM]
-                e = RS[l, 0] - q
-                ed = RS[l, 1] - v
-                r = ed + lam * e
-                tau_pd = kv * r
-                if ckind[j] == L.CK_CASCADE_FSNN:
-                    tau_pd = kv * (lam * e - v)
-                    tau = tau_pd
-                    k = kv
-                else:
-                    tau = cp[j, L.CP_J_HAT] * (RS[l, 2] + lam * ed) + cp[j, L.CP_B_HAT] * (RS[l, 1] + lam * e) + tau_pd
-                    k = kv + cp[j, L.CP_J_HAT] * lam
-                CL[l, L.CL_TAU] = tau
-                CL[l, L.CL_TAU_PD] = tau_pd
-                CL[l, L.CL_K] = k
-                CL[l, L.CL_R] = r
-                CL[l, L.CL_E] = e
-                CL[l, L.CL_E_DOT] = ed
+                K.control_law(L.CK_CASCADE if ckind[j] == L.CK_CASCADE_FSNN else L.CK_INVERSE_DYNAMICS,
+                              cp[j], PPI[l], fkind[j], fp[j], X[l, L.X_Q], X[l, L.X_V], X[l, L.X_Z], 0.0,
+                              RS[l], xsel, xin, center, omega, lo, hi, nh, form, jidx, jkind, jvs, work,
+                              W[:, 0], phi1, CL[l])
+                r = CL[l, L.CL_R]
                 # adapt this step: running, not the last instant, outside the dead zone
                 ad = ACT[l] != 0.0 and step != n_steps and not abs(r) < lawp[j, L.LAW_DEAD_ZONE]
                 U[l] = 1.0 if ad else 0.0
@@ -241,7 +281,23 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
                     for i in range(nw):
                         WK[i, n_keep] = W[i, l]
                     n_keep += 1
-            if shared:
+            if shared and leak_free:
+                for i in range(0, n4, 4):
+                    _lanes_shared0(W[i], HG, S[0], R, phi1[i])
+                    _lanes_shared0(W[i + 1], HG, S[1], R, phi1[i + 1])
+                    _lanes_shared0(W[i + 2], HG, S[2], R, phi1[i + 2])
+                    _lanes_shared0(W[i + 3], HG, S[3], R, phi1[i + 3])
+                for i in range(n4, nw):
+                    _lanes_shared0(W[i], HG, S[0], R, phi1[i])
+            elif leak_free:
+                for i in range(0, n4, 4):
+                    _lanes_own0(W[i], HG, S[0], R, PHI[i])
+                    _lanes_own0(W[i + 1], HG, S[1], R, PHI[i + 1])
+                    _lanes_own0(W[i + 2], HG, S[2], R, PHI[i + 2])
+                    _lanes_own0(W[i + 3], HG, S[3], R, PHI[i + 3])
+                for i in range(n4, nw):
+                    _lanes_own0(W[i], HG, S[0], R, PHI[i])
+            elif shared:
                 for i in range(0, n4, 4):
                     _lanes_shared(W[i], HG, S[0], R, SG, phi1[i])
                     _lanes_shared(W[i + 1], HG, S[1], R, SG, phi1[i + 1])
@@ -378,6 +434,7 @@ def closed_loop_lanes(blocks, nblk, shared, pp, fkind, fp, rkind, rp, dkind, dp,
         V = np.zeros((5, nl))
         X = np.zeros((nl, 3))
         CL = np.zeros((nl, L.N_CL + 2))
+        PPI = np.empty((nl, pp.shape[1]))
         RS = np.zeros((nl, 3))
         DS = np.zeros((nl, 3))
         TMP = np.zeros((nl, 5))
@@ -387,7 +444,7 @@ def closed_loop_lanes(blocks, nblk, shared, pp, fkind, fp, rkind, rp, dkind, dp,
         VTR = np.empty((nl, n_log - jb))
         _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
                center, omega, lo, hi, nh, form, jidx, jkind, jvs, tb, tf, fx, x0, w, acc, status, VTR, jb,
-               shared[b] != 0, W, WK, PHI, S, V[0], V[1], V[2], V[3], V[4], X, CL, RS, DS, TMP, work,
+               shared[b] != 0, W, WK, PHI, S, V[0], V[1], V[2], V[3], V[4], X, CL, PPI, RS, DS, TMP, work,
                phi1, xin)
         for l in range(nl):
             K.hunting_figures(acc[idx[l]], VTR[l], jb, log_every, tf[L.TF_H], tf[L.TF_LAST_START])
@@ -449,8 +506,7 @@ def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.nd
     n = pp.shape[0]
     nw = w.shape[1]
     mode = int(tb[L.TB_MODE])
-    ok = np.array([batch_major and nw > 0 and batch_major_ok(mode, int(ckind[i]), cp[i], int(fkind[i]), gains[i])
-                   for i in range(n)], dtype=bool)
+    ok = _ok_mask(mode, ckind, cp, fkind, gains) if batch_major and nw > 0 else np.zeros(n, dtype=bool)
     w0 = w.copy()
     if ok.any():
         exo = bool(xsel.size) and all(int(c) in _EXOGENOUS for c in xsel)

@@ -160,18 +160,27 @@ def stack_runs(packs: Sequence[Any]) -> StackedRuns:
     """
     if not packs:
         raise ParameterError("stack_runs needs at least one packed run")
+    keys = [family_key(p) for p in packs]
+    return _stack(packs, keys)
+
+
+def _stack(packs: Sequence[Any], keys: Sequence[tuple[Any, ...]]) -> StackedRuns:
+    """:func:`stack_runs` with the runs' family keys already computed."""
     p0 = packs[0]
-    k0 = family_key(p0)
-    for p in packs:
+    k0 = keys[0]
+    for p, k in zip(packs, keys):
         if p.pm is not None:
             raise ParameterError("stack_runs: a model plant (plant.model) does not run in a batch")
-        if family_key(p) != k0:
+        if k != k0:
             raise ParameterError("stack_runs: the runs do not share a time base and an FSNN basis")
     n = len(packs)
 
     def stack(attr: str) -> np.ndarray:
         arrs = [np.atleast_1d(np.asarray(getattr(p, attr), dtype=float)) for p in packs]
-        width = max(a.shape[0] for a in arrs)
+        widths = {a.shape[0] for a in arrs}
+        if len(widths) == 1 and 0 not in widths:
+            return np.stack(arrs)  # one width (the common case): one copy
+        width = max(widths)
         out = np.zeros((n, max(width, 1)))
         for i, a in enumerate(arrs):
             out[i, : a.shape[0]] = a
@@ -253,8 +262,9 @@ def run_families(packs: Sequence[Any], *, threads: int | None = None,
     BatchRuns
     """
     groups: dict[tuple[Any, ...], list[int]] = {}
-    for j, p in enumerate(packs):
-        groups.setdefault(family_key(p), []).append(j)
+    keys = [family_key(p) for p in packs]
+    for j, k in enumerate(keys):
+        groups.setdefault(k, []).append(j)
     n = len(packs)
     acc = np.zeros((n, L.N_ACC))
     status = np.zeros((n, 2))
@@ -262,7 +272,8 @@ def run_families(packs: Sequence[Any], *, threads: int | None = None,
     weights: list[np.ndarray] = [np.zeros(0)] * n
     elapsed = 0.0
     for idx in groups.values():
-        out = run_stacked(stack_runs([packs[j] for j in idx]), threads=threads, batch_major=batch_major)
+        out = run_stacked(_stack([packs[j] for j in idx], [keys[j] for j in idx]), threads=threads,
+                          batch_major=batch_major)
         ii = np.asarray(idx)
         acc[ii] = out.acc
         status[ii] = out.status

@@ -292,7 +292,8 @@ class SweepResult:
         }
 
 
-def _dask_client(scheduler: str, workers: int | None, timeout: float) -> tuple[Any, Any, str]:
+def _dask_client(scheduler: str, workers: int | None, timeout: float,
+                 processes: bool = False) -> tuple[Any, Any, str]:
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError:
@@ -300,14 +301,27 @@ def _dask_client(scheduler: str, workers: int | None, timeout: float) -> tuple[A
     if scheduler == "local":
         import dask
 
-        nw = int(workers or 2)
         # the workers' statistical profiler samples every thread every 10 ms: pure overhead
         # for long compiled tasks
         with dask.config.set({"distributed.worker.profile.enabled": False}):
-            cluster = LocalCluster(n_workers=nw, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            if processes:
+                nw = int(workers or 2)
+                cluster = LocalCluster(n_workers=nw, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+                what = f"{nw} worker processes x 1 thread"
+            else:
+                # worker threads in this process: the kernel releases the GIL, so they run
+                # in parallel with no worker process to start (no interpreter, imports and
+                # kernel cache to load per worker); one more than the cores, so one chunk's
+                # Python work overlaps the others' kernels (as the local path)
+                import numba
+
+                nw = int(workers or int(numba.config.NUMBA_NUM_THREADS) + 1)
+                cluster = LocalCluster(n_workers=nw, threads_per_worker=1, processes=False,
+                                       dashboard_address=None)
+                what = f"{nw} worker threads in this process"
         client = Client(cluster)
-        return client, cluster, f"dask LocalCluster ({nw} worker processes x 1 thread)"
+        return client, cluster, f"dask LocalCluster ({what})"
     from .probe import probe_scheduler
 
     probe_scheduler(scheduler, timeout)  # a silent or non-Dask server fails here, in time
@@ -319,10 +333,47 @@ def _dask_client(scheduler: str, workers: int | None, timeout: float) -> tuple[A
     return client, None, f"dask scheduler {scheduler} ({nw} workers)"
 
 
+def _local_chunks(spec: SweepSpec, todo: list[int], nthreads: int) -> Any:
+    """Yield ``(i, rows)`` for the chunks ``todo``, computed in this process on ``nthreads``
+    cores.
+
+    With two or more cores and more than one chunk, ``nthreads + 1`` chunks run at a time in
+    Python threads, each kernel on one numba thread: the compiled kernel releases the GIL,
+    so one chunk's Python work (building and packing its runs, its table) overlaps the other
+    chunks' kernels instead of leaving the cores idle.  A chunk's rows do not depend on the
+    thread count (:func:`run_chunk`), so the table is the same bit for bit; chunks are
+    yielded as they finish.  On an interrupt the chunks not started are cancelled.
+    """
+    conc = min(len(todo), nthreads + 1) if nthreads >= 2 else 1
+    if conc <= 1:
+        for i in todo:
+            s, e = spec.chunk_bounds(i)
+            yield i, run_chunk(spec, s, e, threads=nthreads)
+        return
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    pool = ThreadPoolExecutor(max_workers=conc, thread_name_prefix="fsnn-sweep")
+    pending: dict[Any, int] = {}
+    queue = list(todo)
+    try:
+        while queue or pending:
+            while queue and len(pending) < conc:
+                i = queue.pop(0)
+                s, e = spec.chunk_bounds(i)
+                pending[pool.submit(run_chunk, spec, s, e, threads=1)] = i
+            finished, _ = wait(list(pending), return_when=FIRST_COMPLETED)
+            for fut in sorted(finished, key=lambda f: pending[f]):
+                i = pending.pop(fut)
+                yield i, fut.result()
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
 def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
               workers: int | None = None, fmt: str | None = None,
               progress: Callable[[int, int], None] | None = None,
-              connect_timeout: float = 20.0, allow_long: bool = False) -> SweepResult:
+              connect_timeout: float = 20.0, allow_long: bool = False,
+              processes: bool = False) -> SweepResult:
     """Run (or resume) a sweep and write its results.
 
     Parameters
@@ -332,12 +383,13 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
         Output root; the sweep writes ``out/<spec.name>/``.
     scheduler : str, optional
         None: local, on the compiled batch with ``workers`` numba threads (default every
-        core).  ``"local"``: a Dask LocalCluster of ``workers`` processes (default 2) with
-        one thread each.  Otherwise the address of a running Dask scheduler
+        core).  ``"local"``: a Dask LocalCluster of ``workers`` single-threaded workers,
+        threads in this process (default one more than the cores) or, with ``processes``,
+        worker processes (default 2).  Otherwise the address of a running Dask scheduler
         (``tcp://host:8786``); its workers need fsnn_toolbox installed.
     workers : int, optional
-        Threads (local; capped at numba's ``NUMBA_NUM_THREADS``) or worker processes
-        (LocalCluster), >= 1; ignored for a running cluster.
+        Threads (local; capped at numba's ``NUMBA_NUM_THREADS``) or LocalCluster workers,
+        >= 1; ignored for a running cluster.
     fmt : {"parquet", "csv"}, optional
         Table format; default Parquet when pyarrow is installed, CSV otherwise.
     progress : callable, optional
@@ -346,6 +398,10 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
         Seconds to wait for a Dask scheduler given by address.
     allow_long : bool
         Run even past the per-run and total size limits (:mod:`fsnn_toolbox.sweep.limits`).
+    processes : bool
+        With ``scheduler="local"``: worker processes instead of worker threads (each
+        process starts an interpreter and loads the kernels: seconds; threads share this
+        process's, and the compiled kernel runs without the GIL).
 
     Returns
     -------
@@ -393,16 +449,15 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, scheduler: str | None = None,
         nthreads = int(workers or numba.config.NUMBA_NUM_THREADS)
         nthreads = min(nthreads, int(numba.config.NUMBA_NUM_THREADS))
         desc = f"local (numba, {nthreads} threads)"
-        for i in todo:
-            s, e = spec.chunk_bounds(i)
-            df = run_chunk(spec, s, e, threads=nthreads)
+        for i, df in _local_chunks(spec, todo, nthreads):
             store.write(i, df)
             frames[i] = df
+            s, e = spec.chunk_bounds(i)
             done += e - s
             if progress is not None:
                 progress(done, total)
     else:
-        client, cluster, desc = _dask_client(scheduler, workers, connect_timeout)
+        client, cluster, desc = _dask_client(scheduler, workers, connect_timeout, processes)
         futures: list[Any] = []
         try:
             if todo:
