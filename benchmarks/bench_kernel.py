@@ -295,6 +295,21 @@ def bench_batch(sc, n_runs: int, repeat: int, hand_ns: float, fl: int, dgemm: fl
         rs = simulate_batch(runs, threads=1, batch_major=False)
         c_s.append(time.process_time() - c0)
         t_s.append(rs.elapsed_s)
+    # the batch-major kernel with the general update in every block (the sigma W term kept:
+    # the path before issue 28 part 3's leak-free update), same run
+    from fsnn_toolbox.sim import _batch
+
+    _batch.LEAK_FREE = False
+    try:
+        simulate_batch(runs[:2], threads=1)
+        c_g = []
+        for _ in range(max(1, repeat // 2)):
+            c0 = time.process_time()
+            rg = simulate_batch(runs, threads=1)
+            c_g.append(time.process_time() - c0)
+    finally:
+        _batch.LEAK_FREE = True
+    same_g = np.array(rg.weights).tobytes() == np.array(rb.weights).tobytes()
     same = np.array_equal(rb.weights, rs.weights)
     steps = sc.time.n_steps
     b_ns = min(t_b) / (n_runs * steps) * 1e9
@@ -308,7 +323,11 @@ def bench_batch(sc, n_runs: int, repeat: int, hand_ns: float, fl: int, dgemm: fl
     cs = min(c_s) / (n_runs * steps) * 1e9
     print(f"  CPU time (whole simulate_batch call, packing included): batch-major {cb:.1f} ns per run-step, "
           f"RATIO to the hand loop {cb / hand_cpu_ns:.2f}x; per-run kernel {cs:.1f} ns ({cs / hand_cpu_ns:.2f}x)")
-    assert same, "batch-major weights differ from the per-run kernel's"
+    cg = min(c_g) / (n_runs * steps) * 1e9
+    print(f"  CPU time, batch-major with the general update (sigma W kept, as before issue 28 part 3): "
+          f"{cg:.1f} ns per run-step, RATIO to the hand loop {cg / hand_cpu_ns:.2f}x; leak-free / general "
+          f"{cb / cg:.2f}x; final weights equal bit for bit: {same_g}; load average {os.getloadavg()[0]:.2f}")
+    assert same and same_g, "batch-major weights differ from the per-run kernel's"
 
 
 def bench_loops(n_runs: int) -> None:

@@ -7,7 +7,9 @@ level, K_v, lambda, the learning-rate fraction and the plant inertia.
 1. Scaling: the first ``--scaling-runs`` runs through :func:`run_chunk` with
    ``numba.set_num_threads(1)`` and ``(2)`` (no file output); the rows must be identical.
 2. Local: the whole sweep (``--runs``, default 10^4) with :func:`run_sweep` on every core
-   (chunk files, resume bookkeeping and the summary included): runs/s.
+   (chunk files, resume bookkeeping and the summary included): runs/s; then the same chunks
+   one after the other through :func:`run_chunk` on every core (the local path before
+   issue 28 overlapped one chunk's Python work with the others' kernels).
 3. Dask: the same sweep on a two-worker LocalCluster (processes, one thread each) that is
    already running (its address passed as ``scheduler``), so the figure is the per-chunk
    overhead (serialisation, scheduling, result transfer); the local sweep is timed again
@@ -103,6 +105,17 @@ def main() -> None:
           f"run per core, {spec.n_runs * spec.scenario.time.n_steps / t_loc / 1e6:.1f} M steps/s); "
           f"cores obtained {c_loc:.2f}; load average {os.getloadavg()[0]:.2f}")
 
+    # 2b. the chunks one after the other on every core (the local path before issue 28):
+    # the kernel only, no files, so a lower bound of that path's time
+    t, c = time.perf_counter(), time.process_time()
+    for i in range(spec.n_chunks):
+        run_chunk(spec, *spec.chunk_bounds(i), threads=ncores)
+    t_seq = time.perf_counter() - t
+    print(f"   chunks one after the other ({ncores} numba threads each, no files): {t_seq:.1f} s = "
+          f"{spec.n_runs / t_seq:.1f} runs/s, CPU {time.process_time() - c:.1f} s; the overlapped "
+          f"local path {t_loc:.1f} s, CPU {c_loc * t_loc:.1f} s: x{t_seq / t_loc:.2f}; load average "
+          f"{os.getloadavg()[0]:.2f}")
+
     # 3. dask, on a running cluster, then with the cluster start
     import dask
 
@@ -136,17 +149,26 @@ def main() -> None:
     print(f"   CPU time: local {c_ref:.1f} s (mean of both), Dask {c_workers:.1f} s in the workers + "
           f"{c_client:.1f} s in the client = {c_workers + c_client:.1f} s: CPU overhead "
           f"{100 * ((c_workers + c_client) / c_ref - 1):+.1f} %")
-    t = time.perf_counter()
+    import resource
+
+    def cpu_all() -> float:
+        # this process and its finished children (a LocalCluster's worker processes, once
+        # closed and reaped)
+        ch = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return time.process_time() + ch.ru_utime + ch.ru_stime
+
+    t, c = time.perf_counter(), cpu_all()
     dsk2 = run_sweep(spec, out / "dask_start", scheduler="local")
-    t_dask2 = time.perf_counter() - t
+    t_dask2, c_dask2 = time.perf_counter() - t, cpu_all() - c
     print(f"   with --scheduler local (cluster start included; {dsk2.scheduler}): {t_dask2:.1f} s, "
-          f"overhead {100 * (t_dask2 / t_ref - 1):+.1f} % (goal < 10 %); tables identical: "
-          f"{dsk2.runs.equals(loc.runs)}")
-    t = time.perf_counter()
+          f"overhead {100 * (t_dask2 / t_ref - 1):+.1f} % (goal < 10 %); CPU {c_dask2:.1f} s, "
+          f"{100 * (c_dask2 / c_ref - 1):+.1f} %; tables identical: {dsk2.runs.equals(loc.runs)}")
+    t, c = time.perf_counter(), cpu_all()
     dsk3 = run_sweep(spec, out / "dask_start_proc", scheduler="local", workers=2, processes=True)
-    t_dask3 = time.perf_counter() - t
+    t_dask3, c_dask3 = time.perf_counter() - t, cpu_all() - c
     print(f"   with --scheduler local --processes (cluster start included; {dsk3.scheduler}): "
-          f"{t_dask3:.1f} s, overhead {100 * (t_dask3 / t_ref - 1):+.1f} %; tables identical: "
+          f"{t_dask3:.1f} s, overhead {100 * (t_dask3 / t_ref - 1):+.1f} %; CPU {c_dask3:.1f} s "
+          f"(this process and the workers), {100 * (c_dask3 / c_ref - 1):+.1f} %; tables identical: "
           f"{dsk3.runs.equals(loc.runs)}; load average {os.getloadavg()[0]:.2f}")
 
     # 4. interrupt and resume through the CLI

@@ -240,6 +240,19 @@ def test_leak_free_update_keeps_the_sign_of_zero():
     runs = [start, neg0, neg0.with_overrides({"controller.kv": 2.5}), start.with_overrides({"law.sigma": 0.1})]
     a, b = _both(runs)
     _same(a, b)
+    # the leak-free update against the general one on the same blocks (no leakage, so
+    # the leak-free path runs): same bits
+    from fsnn_toolbox.sim.batch import run_stacked, stack_runs
+
+    packs = [pack_scenario(base.with_overrides({"controller.kv": kv})) for kv in (1.0, 2.0, 3.0)]
+    fast = run_stacked(stack_runs(packs), threads=1)
+    BM.LEAK_FREE = False
+    try:
+        slow = run_stacked(stack_runs(packs), threads=1)
+    finally:
+        BM.LEAK_FREE = True
+    assert fast.acc.tobytes() == slow.acc.tobytes()
+    assert np.array(fast.weights).tobytes() == np.array(slow.weights).tobytes()
     # the two updates do differ on such a weight: the guard is needed
     p, r, h, w = -0.5, 0.0, 1e-3, -0.0
     general = w + h * (p * r - 0.0 * w)

@@ -153,7 +153,8 @@ def _lanes_own0(wi, hg, sp, r, pi):  # pragma: no cover
 @nb.njit(_nrt=False, cache=True, nogil=True)
 def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
            center, omega, lo, hi, nh, form, jidx, jkind, jvs, tb, tf, fx, x0, w, acc, status, VTR, jb,
-           shared, W, WK, PHI, S, HG, R, SG, U, ACT, X, CL, PPI, RS, DS, TMP, work, phi1, xin):  # pragma: no cover
+           shared, W, WK, PHI, S, HG, R, SG, U, ACT, X, CL, PPI, RS, DS, TMP, work, phi1, xin,
+           leak_free_ok):  # pragma: no cover
     """Run the lanes ``idx`` (run indices) of one block to the end.
 
     Work arrays (allocated by the caller): ``W, WK, PHI`` (nw, nl) (``WK``: the weights of
@@ -183,7 +184,7 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
     # changes W only where W is -0.0, and a weight becomes -0.0 only from -0.0 (x + y is
     # -0.0 only when both are); so the update without the term gives the same bits
     # (a run that goes non-finite stops and is run again by the per-run kernel)
-    leak_free = True
+    leak_free = leak_free_ok
     for l in range(nl):
         j = idx[l]
         X[l, L.X_Q] = x0[j, L.X_Q]
@@ -411,14 +412,15 @@ def _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xse
 @nb.njit(parallel=True, cache=True, nogil=True)
 def closed_loop_lanes(blocks, nblk, shared, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp,
                       gains, xsel, center, omega, lo, hi, nh, form, jidx, jkind, jvs, work_size,
-                      tb, tf, fx, x0, w, acc, status):  # pragma: no cover
+                      tb, tf, fx, x0, w, acc, status, leak_free_ok=True):  # pragma: no cover
     """Run blocks of lanes in parallel (``prange`` over blocks).
 
     ``blocks`` (n_blocks, LANES) int64 holds the run indices of each block (the first
     ``nblk[b]`` entries); ``shared[b]``: the block computes ``phi`` once per step.  The other
     arguments are those of :func:`~fsnn_toolbox.sim._kernels.closed_loop_batch` (per-run
     arrays with a leading run axis; ``acc``, ``status`` and ``w`` of the block's runs are
-    written)."""
+    written); ``leak_free_ok``: False keeps the ``sigma W`` term in every block (the
+    reference for the leak-free update)."""
     nw = w.shape[1]
     ws = max(work_size, 1)
     log_every = tb[L.TB_LOG_EVERY]
@@ -445,7 +447,7 @@ def closed_loop_lanes(blocks, nblk, shared, pp, fkind, fp, rkind, rp, dkind, dp,
         _block(idx, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel,
                center, omega, lo, hi, nh, form, jidx, jkind, jvs, tb, tf, fx, x0, w, acc, status, VTR, jb,
                shared[b] != 0, W, WK, PHI, S, V[0], V[1], V[2], V[3], V[4], X, CL, PPI, RS, DS, TMP, work,
-               phi1, xin)
+               phi1, xin, leak_free_ok)
         for l in range(nl):
             K.hunting_figures(acc[idx[l]], VTR[l], jb, log_every, tf[L.TF_H], tf[L.TF_LAST_START])
 
@@ -478,7 +480,13 @@ def _plan(ok: np.ndarray, rkind: np.ndarray, rp: np.ndarray, exogenous: bool,
     return arr[:nb_], sizes[:nb_], np.array(flags, dtype=np.int64)
 
 
-def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.ndarray:
+#: the leak-free update where it applies (False: the general update everywhere; the
+#: benchmark's and the tests' reference, same bits)
+LEAK_FREE = True
+
+
+def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True,
+              leak_free: bool | None = None) -> np.ndarray:
     """Many closed loops, metrics only: the batch-major kernel for the runs it takes, the
     per-run kernel for the others; same arguments and outputs as
     :func:`~fsnn_toolbox.sim._kernels.closed_loop_batch` (``w``, ``acc``, ``status`` are
@@ -495,6 +503,9 @@ def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.nd
         Runs per block.
     batch_major : bool
         False: every run through the per-run kernel (the reference).
+    leak_free : bool, optional
+        The update without the ``sigma W`` term in blocks without leakage (same bits);
+        default :data:`LEAK_FREE`.
 
     Returns
     -------
@@ -516,7 +527,8 @@ def run_batch(*args: Any, lanes: int = LANES, batch_major: bool = True) -> np.nd
         # little; a compile per shape costs about a minute on a loaded machine)
         closed_loop_lanes(blocks, sizes, shared, pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp,
                           lawp, gains, xsel, center, omega, lo, hi, nh, int(form), jidx, jkind, jvs,
-                          work_size, tb, tf, fx, x0, w, acc, status)
+                          work_size, tb, tf, fx, x0, w, acc, status,
+                          LEAK_FREE if leak_free is None else bool(leak_free))
         # a run that stopped early: its partial result is the per-run kernel's
         ok &= status[:, L.ST_CODE] == 0.0
     rest = np.flatnonzero(~ok)
