@@ -296,17 +296,22 @@ def bench_batch(sc, n_runs: int, repeat: int, hand_ns: float, fl: int, dgemm: fl
         c_s.append(time.process_time() - c0)
         t_s.append(rs.elapsed_s)
     # the batch-major kernel with the general update in every block (the sigma W term kept:
-    # the path before issue 28 part 3's leak-free update), same run
+    # the path before issue 28 part 3's leak-free update), alternating with the leak-free
+    # one, best of max(2, repeat) each
     from fsnn_toolbox.sim import _batch
 
-    _batch.LEAK_FREE = False
+    c_g = []
     try:
-        simulate_batch(runs[:2], threads=1)
-        c_g = []
-        for _ in range(max(1, repeat // 2)):
+        for _ in range(max(2, repeat)):
+            _batch.LEAK_FREE = False
             c0 = time.process_time()
             rg = simulate_batch(runs, threads=1)
             c_g.append(time.process_time() - c0)
+            _batch.LEAK_FREE = True
+            c0 = time.process_time()
+            rb = simulate_batch(runs, threads=1)
+            c_b.append(time.process_time() - c0)
+            t_b.append(rb.elapsed_s)
     finally:
         _batch.LEAK_FREE = True
     same_g = np.array(rg.weights).tobytes() == np.array(rb.weights).tobytes()
