@@ -284,3 +284,28 @@ def test_vectorised_rule_is_the_per_run_rule():
         assert mask.tolist() == rule
     assert mask[0] and not mask[3] and mask[4] and not mask[5]
     assert not BM._ok_mask(1, ckind, cp, st.fkind, gains).any()
+
+
+def test_blocking_does_not_change_the_bits():
+    """Blocks of any length give the same bits (run_stacked picks the length from the run
+    and thread counts: _block_lanes)."""
+    from fsnn_toolbox.sim import layout as L
+    from fsnn_toolbox.sim.batch import _block_lanes, run_stacked, stack_runs
+
+    assert _block_lanes(64, 101, 1) == 64 and _block_lanes(64, 101, 2) == 32
+    assert _block_lanes(1000, 101, 2) == 128 and _block_lanes(1000, 10_000, 2) == 32
+    assert _block_lanes(3, 17, 2) == 2
+    rng = np.random.default_rng(11)
+    base = _short(load_scenario("paper_n2"), 0.4, 1e-3)
+    packs = [pack_scenario(s) for s in _random_runs(rng, base, 40)]
+    one = run_stacked(stack_runs(packs), threads=1)  # one block of 40
+    two = run_stacked(stack_runs(packs), threads=2)  # blocks of 20
+    st = stack_runs(packs)
+    w = st.w0.copy()
+    acc = np.zeros((len(packs), L.N_ACC))
+    status = np.zeros((len(packs), 2))
+    BM.run_batch(st.pp, st.fkind, st.fp, st.rkind, st.rp, st.dkind, st.dp, st.ckind, st.cp, st.lawp,
+                 st.gains, st.xsel, *st.basis, st.tb, st.tf, st.fx, st.x0, w, acc, status, lanes=7)
+    for other_acc, other_w in ((two.acc, np.array(two.weights)), (acc, w)):
+        assert one.acc.tobytes() == other_acc.tobytes()
+        assert np.array(one.weights).tobytes() == other_w.tobytes()

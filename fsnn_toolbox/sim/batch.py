@@ -198,6 +198,34 @@ def _stack(packs: Sequence[Any], keys: Sequence[tuple[Any, ...]]) -> StackedRuns
         w0=stack("w0") if nw else np.zeros((n, 0)))
 
 
+#: the most runs side by side in one block of the batch-major kernel, and the weight array
+#: one block may hold (lanes x weights x 8 bytes; inside a core's L2 cache)
+_MAX_LANES = 128
+_BLOCK_BYTES = 256 * 1024
+
+
+def _block_lanes(n_runs: int, n_weights: int, threads: int) -> int:
+    """Runs per block of the batch-major kernel: as many as the threads leave to each (a
+    block runs on one thread), at most ``_MAX_LANES`` and a weight array of 256 kB (but
+    that cap never below the kernel's 32, :data:`~fsnn_toolbox.sim._batch.LANES`).  Longer blocks spread the shared features and the per-step loop overhead over
+    more runs (paper_n5, 128 runs, one thread, CPU ns per run-step, best of 6 alternating,
+    load 8-10: 32 lanes 65.7-69.3, 128 lanes 57.5-63.9); the results do not depend on it.
+
+    Parameters
+    ----------
+    n_runs, n_weights, threads : int
+
+    Returns
+    -------
+    int
+    """
+    from ._batch import LANES
+
+    cap = max(LANES, min(_MAX_LANES, _BLOCK_BYTES // max(8 * n_weights, 1)))
+    per_thread = -(-max(n_runs, 1) // max(threads, 1))
+    return max(1, min(cap, per_thread))
+
+
 def run_stacked(runs: StackedRuns, *, threads: int | None = None,
                 batch_major: bool = True) -> BatchRuns:
     """Run a family of closed loops in one compiled call (parallel over runs).
@@ -211,8 +239,9 @@ def run_stacked(runs: StackedRuns, *, threads: int | None = None,
     batch_major : bool
         The runs the batch-major kernel takes (:mod:`fsnn_toolbox.sim._batch`: PD + FSNN or
         cascade + FSNN, continuous or sampled, no model plant, one adaptation gain per run)
-        run through it, lanes over runs, with phi computed once per step when the FSNN inputs
-        are exogenous; the others (and a run that stops early) through the per-run kernel;
+        run through it, lanes over runs (blocks of ``_block_lanes`` runs), with phi
+        computed once per step when the FSNN inputs are exogenous; the others (and a run
+        that stops early) through the per-run kernel;
         the outputs are the per-run kernel's bit for bit (default).  False: every run through
         the per-run kernel.
 
@@ -233,9 +262,11 @@ def run_stacked(runs: StackedRuns, *, threads: int | None = None,
         numba.set_num_threads(int(threads))
     try:
         t0 = _time.perf_counter()
+        lanes = _block_lanes(n, w.shape[1], numba.get_num_threads())
         _batch.run_batch(runs.pp, runs.fkind, runs.fp, runs.rkind, runs.rp, runs.dkind, runs.dp,
                          runs.ckind, runs.cp, runs.lawp, runs.gains, runs.xsel, *runs.basis,
-                         runs.tb, runs.tf, runs.fx, runs.x0, w, acc, status, batch_major=batch_major)
+                         runs.tb, runs.tf, runs.fx, runs.x0, w, acc, status, lanes=lanes,
+                         batch_major=batch_major)
         elapsed = _time.perf_counter() - t0
     finally:
         if threads is not None:
