@@ -56,8 +56,9 @@ from . import layout as L
 
 __all__ = ["LANES", "batch_major_ok", "run_batch", "closed_loop_lanes"]
 
-#: runs per block (the lanes of one ``(neurons x lanes)`` weight array: 32 lanes of the
-#: paper's 101 neurons are 26 kB, inside the L1 cache)
+#: runs per block when :func:`run_batch` is called without ``lanes``; the sim stage's batch
+#: runner picks longer blocks (up to 128 runs: ``fsnn_toolbox.sim.batch._block_lanes``,
+#: measured faster although 128 lanes of 101 weights leave the L1 cache for L2)
 LANES = 32
 #: the held velocity gain and torque of a lane, after the controller output in ``CL``
 _K_HELD = L.N_CL

@@ -333,6 +333,10 @@ def _dask_client(scheduler: str, workers: int | None, timeout: float,
     return client, None, f"dask scheduler {scheduler} ({nw} workers)"
 
 
+#: chunks in flight beyond the core count on the local path (see :func:`_local_chunks`)
+_EXTRA_CHUNKS = 1
+
+
 def _local_chunks(spec: SweepSpec, todo: list[int], nthreads: int) -> Any:
     """Yield ``(i, rows)`` for the chunks ``todo``, computed in this process on ``nthreads``
     cores.
@@ -344,7 +348,7 @@ def _local_chunks(spec: SweepSpec, todo: list[int], nthreads: int) -> Any:
     thread count (:func:`run_chunk`), so the table is the same bit for bit; chunks are
     yielded as they finish.  On an interrupt the chunks not started are cancelled.
     """
-    conc = min(len(todo), nthreads + 1) if nthreads >= 2 else 1
+    conc = min(len(todo), nthreads + _EXTRA_CHUNKS) if nthreads >= 2 else 1
     if conc <= 1:
         for i in todo:
             s, e = spec.chunk_bounds(i)
