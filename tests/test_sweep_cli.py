@@ -89,3 +89,20 @@ def test_bad_spec_exits_2_with_one_line_naming_the_key(tmp_path, capsys):
 def test_missing_spec_exits_2(tmp_path, capsys):
     assert main(["sweep", str(tmp_path / "none.toml")]) == 2
     assert "no such file" in capsys.readouterr().err
+
+
+def test_processes_flag_reaches_run_sweep(spec, tmp_path, monkeypatch):
+    """--processes (worker processes for --scheduler local) is passed to run_sweep; without
+    it the LocalCluster is of worker threads."""
+    import fsnn_toolbox.sweep as S
+
+    seen = []
+
+    def fake(*args, **kwargs):
+        seen.append(kwargs)
+        raise KeyboardInterrupt  # stop before any work (the CLI exits 130)
+
+    monkeypatch.setattr(S, "run_sweep", fake)
+    for extra, want in (([], False), (["--processes"], True)):
+        assert main(["sweep", str(spec), "--out", str(tmp_path), "--scheduler", "local", *extra]) == 130
+        assert seen[-1]["processes"] is want and seen[-1]["scheduler"] == "local"
