@@ -160,18 +160,27 @@ def stack_runs(packs: Sequence[Any]) -> StackedRuns:
     """
     if not packs:
         raise ParameterError("stack_runs needs at least one packed run")
+    keys = [family_key(p) for p in packs]
+    return _stack(packs, keys)
+
+
+def _stack(packs: Sequence[Any], keys: Sequence[tuple[Any, ...]]) -> StackedRuns:
+    """:func:`stack_runs` with the runs' family keys already computed."""
     p0 = packs[0]
-    k0 = family_key(p0)
-    for p in packs:
+    k0 = keys[0]
+    for p, k in zip(packs, keys):
         if p.pm is not None:
             raise ParameterError("stack_runs: a model plant (plant.model) does not run in a batch")
-        if family_key(p) != k0:
+        if k != k0:
             raise ParameterError("stack_runs: the runs do not share a time base and an FSNN basis")
     n = len(packs)
 
     def stack(attr: str) -> np.ndarray:
         arrs = [np.atleast_1d(np.asarray(getattr(p, attr), dtype=float)) for p in packs]
-        width = max(a.shape[0] for a in arrs)
+        widths = {a.shape[0] for a in arrs}
+        if len(widths) == 1 and 0 not in widths:
+            return np.stack(arrs)  # one width (the common case): one copy
+        width = max(widths)
         out = np.zeros((n, max(width, 1)))
         for i, a in enumerate(arrs):
             out[i, : a.shape[0]] = a
@@ -189,6 +198,34 @@ def stack_runs(packs: Sequence[Any]) -> StackedRuns:
         w0=stack("w0") if nw else np.zeros((n, 0)))
 
 
+#: the most runs side by side in one block of the batch-major kernel, and the weight array
+#: one block may hold (lanes x weights x 8 bytes; inside a core's L2 cache)
+_MAX_LANES = 128
+_BLOCK_BYTES = 256 * 1024
+
+
+def _block_lanes(n_runs: int, n_weights: int, threads: int) -> int:
+    """Runs per block of the batch-major kernel: as many as the threads leave to each (a
+    block runs on one thread), at most ``_MAX_LANES`` and a weight array of 256 kB (but
+    that cap never below the kernel's 32, :data:`~fsnn_toolbox.sim._batch.LANES`).  Longer blocks spread the shared features and the per-step loop overhead over
+    more runs (paper_n5, 128 runs, one thread, CPU ns per run-step, best of 6 alternating,
+    load 8-10: 32 lanes 65.7-69.3, 128 lanes 57.5-63.9); the results do not depend on it.
+
+    Parameters
+    ----------
+    n_runs, n_weights, threads : int
+
+    Returns
+    -------
+    int
+    """
+    from ._batch import LANES
+
+    cap = max(LANES, min(_MAX_LANES, _BLOCK_BYTES // max(8 * n_weights, 1)))
+    per_thread = -(-max(n_runs, 1) // max(threads, 1))
+    return max(1, min(cap, per_thread))
+
+
 def run_stacked(runs: StackedRuns, *, threads: int | None = None,
                 batch_major: bool = True) -> BatchRuns:
     """Run a family of closed loops in one compiled call (parallel over runs).
@@ -202,8 +239,9 @@ def run_stacked(runs: StackedRuns, *, threads: int | None = None,
     batch_major : bool
         The runs the batch-major kernel takes (:mod:`fsnn_toolbox.sim._batch`: PD + FSNN or
         cascade + FSNN, continuous or sampled, no model plant, one adaptation gain per run)
-        run through it, lanes over runs, with phi computed once per step when the FSNN inputs
-        are exogenous; the others (and a run that stops early) through the per-run kernel;
+        run through it, lanes over runs (blocks of ``_block_lanes`` runs), with phi
+        computed once per step when the FSNN inputs are exogenous; the others (and a run
+        that stops early) through the per-run kernel;
         the outputs are the per-run kernel's bit for bit (default).  False: every run through
         the per-run kernel.
 
@@ -224,9 +262,11 @@ def run_stacked(runs: StackedRuns, *, threads: int | None = None,
         numba.set_num_threads(int(threads))
     try:
         t0 = _time.perf_counter()
+        lanes = _block_lanes(n, w.shape[1], numba.get_num_threads())
         _batch.run_batch(runs.pp, runs.fkind, runs.fp, runs.rkind, runs.rp, runs.dkind, runs.dp,
                          runs.ckind, runs.cp, runs.lawp, runs.gains, runs.xsel, *runs.basis,
-                         runs.tb, runs.tf, runs.fx, runs.x0, w, acc, status, batch_major=batch_major)
+                         runs.tb, runs.tf, runs.fx, runs.x0, w, acc, status, lanes=lanes,
+                         batch_major=batch_major)
         elapsed = _time.perf_counter() - t0
     finally:
         if threads is not None:
@@ -253,8 +293,9 @@ def run_families(packs: Sequence[Any], *, threads: int | None = None,
     BatchRuns
     """
     groups: dict[tuple[Any, ...], list[int]] = {}
-    for j, p in enumerate(packs):
-        groups.setdefault(family_key(p), []).append(j)
+    keys = [family_key(p) for p in packs]
+    for j, k in enumerate(keys):
+        groups.setdefault(k, []).append(j)
     n = len(packs)
     acc = np.zeros((n, L.N_ACC))
     status = np.zeros((n, 2))
@@ -262,7 +303,8 @@ def run_families(packs: Sequence[Any], *, threads: int | None = None,
     weights: list[np.ndarray] = [np.zeros(0)] * n
     elapsed = 0.0
     for idx in groups.values():
-        out = run_stacked(stack_runs([packs[j] for j in idx]), threads=threads, batch_major=batch_major)
+        out = run_stacked(_stack([packs[j] for j in idx], [keys[j] for j in idx]), threads=threads,
+                          batch_major=batch_major)
         ii = np.asarray(idx)
         acc[ii] = out.acc
         status[ii] = out.status
