@@ -302,7 +302,8 @@ def test_checks_the_log_cannot_support_are_skipped_not_failed() -> None:
 
 
 def test_the_count_names_rows_not_judged_apart() -> None:
-    from fsnn_toolbox.report.verdict import VerdictRow, count_line, information_row, skipped_row
+    from fsnn_toolbox.report.base import count_line
+    from fsnn_toolbox.report.verdict import VerdictRow, information_row, skipped_row
 
     ok = VerdictRow("identification", "fit_quality", 99.0, 90.0, "%", True, "", ">=")
     bad = VerdictRow("identification", "inertia", 3.0, 2.0, "%", False, "", "<=")

@@ -38,7 +38,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..report import build_report
-    from ..report.verdict import count_line
+    from ..report.base import count_line
     from ._common import compile_notice, emit
 
     t0 = time.perf_counter()
@@ -135,7 +135,7 @@ def _robot_recipe(path: str) -> dict | None:
 
 def _robot_report(args: argparse.Namespace, doc: dict, formats: list[str], say) -> int:  # noqa: ANN001
     from ..report.robotreport import build_robot_report, robot_report_files
-    from ..report.verdict import count_line
+    from ..report.base import count_line
     from ._common import emit
     from ._guard import guard_outputs
 

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["Figure", "MAX_POINTS", "COLORS", "rc", "plain", "svg_from_figure", "decimate", "thin",
+__all__ = ["count_line", "Figure", "MAX_POINTS", "COLORS", "rc", "plain", "svg_from_figure", "decimate", "thin",
            "env", "render_fragment", "figure_cells", "fmt", "fmt_text"]
 
 #: longest line drawn (points); longer signals are decimated by an envelope (min/max)
@@ -277,7 +277,6 @@ def env() -> Any:
 
     from ..data.units import show_unit
     from .notes import fit_note
-    from .verdict import count_line
 
     e = jinja2.Environment(
         loader=jinja2.PackageLoader("fsnn_toolbox.report", "templates"),
@@ -309,3 +308,14 @@ def render_fragment(template: str, **context: Any) -> str:
     """
     return str(env().get_template(template).render(**context))
 
+
+def count_line(rows: Any) -> str:
+    """The verdict's count in words: ``"18 of 18 checks passed, 1 not judged"``.
+
+    Skipped and information-only rows are not counted as checks that passed: they are named
+    apart, so the count says how many checks were judged.
+    """
+    judged = [r for r in rows if not getattr(r, "skipped", False)]
+    text = f"{sum(bool(r.passed) for r in judged)} of {len(judged)} checks passed"
+    n_skip = len(rows) - len(judged)
+    return text + (f", {n_skip} not judged" if n_skip else "")

@@ -37,7 +37,7 @@ from .._repr import short_repr
 
 __all__ = ["VerdictRow", "identification_rows", "closed_loop_rows", "weights_converged_of",
            "slip_mask", "whiteness_row", "independence_row", "stick_band_row", "low_speed_row",
-           "simulation_fit_row", "skipped_row", "information_row", "filter_decimation", "count_line"]
+           "simulation_fit_row", "skipped_row", "information_row", "filter_decimation"]
 
 
 @short_repr("section", "name", "value", "limit", "unit", "passed")
@@ -109,18 +109,6 @@ def information_row(row: VerdictRow, why: str) -> VerdictRow:
     verdict = "would pass" if row.passed else "would fail"
     return dataclasses.replace(row, passed=True, skipped=True,
                                detail=f"{why}; {verdict}: {row.detail}")
-
-
-def count_line(rows: Any) -> str:
-    """The verdict's count in words: ``"18 of 18 checks passed, 1 not judged"``.
-
-    Skipped and information-only rows are not counted as checks that passed: they are named
-    apart, so the count says how many checks were judged.
-    """
-    judged = [r for r in rows if not getattr(r, "skipped", False)]
-    text = f"{sum(bool(r.passed) for r in judged)} of {len(judged)} checks passed"
-    n_skip = len(rows) - len(judged)
-    return text + (f", {n_skip} not judged" if n_skip else "")
 
 
 def filter_decimation(fs: float, cutoff: float | None) -> int:
