@@ -588,3 +588,76 @@ def test_study_report_guards_replay_and_validation_logs(tmp_path: Path, capsys: 
         last = err.splitlines()[-1]  # a cold numba cache adds a "compiling kernels" notice before it
         assert rc == 2 and out_ == "" and f"is the input {key}" in last and "Traceback" not in err, err
     assert victim.read_bytes() == before
+
+
+def test_presliding_state_is_the_dahl_model() -> None:
+    """The Dahl state against its closed form: from rest, a displacement d gives
+    1 - exp(-d/x0) however it is split into steps; at rest it holds; a reversal by d from +1
+    gives -1 + 2 exp(-d/x0); the simulation's one-step update is the same recursion."""
+    from fsnn_toolbox.robot.friction import JointFriction, presliding_state
+
+    x0 = 1e-3
+    q = np.concatenate([np.linspace(0, 2e-3, 7), np.full(5, 2e-3), 2e-3 - np.linspace(0, 1e-3, 4)[1:]])
+    s = presliding_state(q, x0)
+    assert s[6] == pytest.approx(1 - math.exp(-2.0), rel=1e-12)
+    np.testing.assert_array_equal(s[6:11], s[6])
+    s_top = presliding_state(np.linspace(0, 0.05, 11), x0)[-1]
+    assert s_top == pytest.approx(1.0, abs=1e-12)
+    back = presliding_state(np.concatenate([np.linspace(0, 0.05, 11), [0.05 - 1e-3]]), x0)[-1]
+    assert back == pytest.approx(-1 + 2 * math.exp(-1.0), rel=1e-9)
+    fr = JointFriction("fsnn", 0.0, None, 0, True, x0)
+    c = 0.0
+    for dq in np.diff(q):
+        c = fr.advance(c, float(dq))
+    assert c == pytest.approx(s[-1], rel=1e-12)
+
+
+def _write_paused_run(path: Path, seed: int, *, memory: bool, n: int = 2500) -> None:
+    """A log whose joints stop and hold for a while between motions (a 2-link arm); friction
+    b v + c plus either a Dahl state F_d s(q) (x0 = 2 mrad: the joint holds its last friction at
+    rest) or a memoryless Coulomb step F_d sgn(v) beyond 0.01 rad/s (no friction at rest)."""
+    rng = np.random.default_rng(seed)
+    model = pin.buildModelFromUrdf(str(URDF))
+    data = model.createData()
+    dt, sub = 0.01, 20
+    tf = dt / sub * np.arange(n * sub)
+    per = rng.uniform(3.0, 4.0, 2)
+    # progress rate: 0 for a third of each period (the hold), a smooth bump otherwise
+    ph = ((tf[:, None] / per[None, :]) % 1.0)
+    rate = np.where(ph < 2 / 3, np.sin(1.5 * np.pi * ph) ** 2, 0.0)
+    u = np.cumsum(rate, axis=0) * dt / sub
+    amp, w = rng.uniform(0.5, 0.9, 2), rng.uniform(1.5, 2.5, 2)
+    qf = amp * np.sin(w * u)
+    vf = np.gradient(qf, dt / sub, axis=0)
+    af = np.gradient(vf, dt / sub, axis=0)
+    q, v, a = qf[::sub], vf[::sub], af[::sub]
+    tau = np.array([pin.rnea(model, data, q[k], v[k], a[k]) for k in range(n)]) + a * np.array(ARMATURE)
+    from fsnn_toolbox.robot.friction import presliding_state
+
+    for j, (b, fc, c) in enumerate(LINEAR):
+        vs = np.where(np.abs(v[:, j]) < 0.01, 0.0, v[:, j])
+        tau[:, j] += b * v[:, j] + c + fc * (presliding_state(q[:, j], 2e-3) if memory else np.sign(vs))
+    cur = tau / np.array(GAINS) + rng.normal(0, 0.01, tau.shape)
+    t = dt * np.arange(n)
+    rows = np.column_stack([t + 100.0, q, v, cur])
+    path.write_text("\n".join(",".join(f"{x:.7f}" for x in r) for r in rows) + "\n")
+
+
+@pytest.mark.parametrize("memory", [True, False])
+def test_presliding_chosen_by_cv_only_when_the_joint_holds_its_friction(tmp_path: Path, memory: bool) -> None:
+    """A joint that keeps its last friction at rest: CV picks the pre-sliding state and the FSNN
+    predicts an unseen run far better than the linear baseline (whose stick band gives no
+    friction at rest).  Memoryless friction (none at rest): CV says no (x0 = 0)."""
+    for i in range(3):
+        _write_paused_run(tmp_path / f"p{i}.csv", 40 + i, memory=memory)
+    spec = load_robot_spec(_spec(tmp_path, [("p0.csv", 0.0), ("p1.csv", 0.0)],
+                                 extra="[friction]\nn_harmonics = [3]\nridge = [1e-6]\npresliding = [0, 2e-3]\n"
+                                       "stick_velocity = 0.01"))
+    model = fit_robot(spec)
+    fs = model.fits["fsnn"]
+    f = model.predict(model.read_log(tmp_path / "p2.csv")).figures()
+    if memory:
+        assert fs.presliding == 2e-3
+        assert all(a < 0.5 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
+    else:
+        assert fs.presliding == 0.0

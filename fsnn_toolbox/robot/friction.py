@@ -12,7 +12,20 @@ a Coulomb step of 10 N m from sample to sample.
 * ``fsnn``: the FSNN basis of :class:`fsnn_toolbox.model.FourierBasis` on the joint velocity
   (bias, cos/sin harmonics, the jump neuron) plus a viscous term ``b v`` (it gives the model
   a slope beyond the fitted velocity range, where the Fourier part is held at its edge value),
-  optionally plus ``cos/sin(k q)`` of the joint angle (cogging, gear ripple).
+  optionally plus ``cos/sin(k q)`` of the joint angle (cogging, gear ripple), and optionally
+  a pre-sliding memory state (below).
+
+Pre-sliding memory (``presliding = x0`` rad, ``fsnn`` only): the Dahl model of friction
+(P. R. Dahl, "A solid friction model", Aerospace Corp. TOR-0158, 1968; the rate-independent
+limit of LuGre), ``ds/dq = (1 - s sgn(dq)) / x0`` with ``s`` in [-1, 1], integrated exactly
+sample by sample along the logged joint angle, ``s_k = sgn(dq) + (s_{k-1} - sgn(dq))
+exp(-|dq| / x0)``.  The feature ``s`` gets its own weight ``F_d`` (N m).  While the joint slides
+``s`` is ``sgn(v)`` after a displacement of a few ``x0`` (a second Coulomb step, reached
+smoothly: motion onset and reversal); at rest ``s`` keeps its last value, so the joint holds
+the friction it had when it stopped — which the stick band cannot (it sets the velocity
+terms to zero there).  A run starts at ``s = 0`` (the state before the log is not known).
+The steady sliding curve (:meth:`JointFriction.curve`, what the shape constraints and the C
+compensator see) takes ``s = sgn(v)``.
 """
 
 from __future__ import annotations
@@ -26,26 +39,62 @@ from numpy.typing import NDArray
 
 from ..model.basis import FourierBasis
 
-__all__ = ["JointFriction"]
+__all__ = ["JointFriction", "presliding_state"]
 
 
 class _CurveBasis:
-    """An FSNN basis with the viscous column appended (the first neuron stays the bias)."""
+    """An FSNN basis with the viscous column (and the pre-sliding state's steady value
+    ``sgn(v)``) appended (the first neuron stays the bias)."""
 
-    def __init__(self, basis: FourierBasis, viscous: bool) -> None:
+    def __init__(self, basis: FourierBasis, viscous: bool, presliding: bool = False) -> None:
         self.basis = basis
         self.viscous = viscous
+        self.presliding = presliding
         self.n_inputs = 1
         self.input_names = basis.input_names
         self.domain = basis.domain
-        self.n_neurons = basis.n_neurons + int(viscous)
+        self.n_neurons = basis.n_neurons + int(viscous) + int(presliding)
 
     def evaluate(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         P = self.basis.evaluate(X)
-        if not self.viscous:
-            return P
         x = np.asarray(X, dtype=np.float64).reshape(-1, 1)
-        return np.concatenate([P, x], axis=1)
+        cols = [P, *([x] if self.viscous else []), *([np.sign(x)] if self.presliding else [])]
+        return np.concatenate(cols, axis=1) if len(cols) > 1 else P
+
+
+def presliding_state(q: NDArray[np.float64], x0: float, s0: float = 0.0) -> NDArray[np.float64]:
+    """The Dahl pre-sliding state along a joint-angle series (see the module docstring).
+
+    Parameters
+    ----------
+    q : ndarray, shape (n,)
+        Joint angle in time order, rad.
+    x0 : float
+        Pre-sliding distance, rad (> 0).
+    s0 : float
+        State before the first sample.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        ``s`` in [-1, 1]; ``s[0] = s0`` moved by nothing (no displacement before it).
+
+    Examples
+    --------
+    >>> s = presliding_state(np.array([0.0, 0.001, 0.01, 0.01, 0.009]), 0.001)
+    >>> np.round(s, 3).tolist()
+    [0.0, 0.632, 1.0, 1.0, -0.264]
+    """
+    qq = np.asarray(q, dtype=np.float64)
+    dq = np.diff(qq, prepend=qq[:1])
+    sg = np.sign(dq)
+    e = np.exp(-np.abs(dq) / x0)
+    s = np.empty_like(qq)
+    c = float(s0)
+    for k in range(qq.size):  # a first-order recursion: n steps of scalar work
+        c = sg[k] + (c - sg[k]) * e[k] if dq[k] != 0 else c
+        s[k] = c
+    return s
 
 
 @dataclass(frozen=True)
@@ -66,6 +115,8 @@ class JointFriction:
         or without a friction shape: shape constraints act on the whole velocity curve,
         FSNN neurons and viscous column together (:meth:`curve_basis`).  ``False`` is read
         from model files that have no viscous column.
+    presliding : float
+        Pre-sliding distance ``x0`` (rad) of the Dahl memory state (``fsnn`` only); 0: none.
     """
 
     kind: str
@@ -73,11 +124,13 @@ class JointFriction:
     basis: FourierBasis | None = None
     position_harmonics: int = 0
     viscous: bool = True
+    presliding: float = 0.0
 
     @classmethod
     def build(cls, kind: str, v: NDArray[np.float64], *, n_harmonics: int = 3, jump: str = "sign",
               stribeck_velocity: float = 0.05, stick_velocity: float = 0.01,
-              position_harmonics: int = 0, name: str = "v", viscous: bool = True) -> JointFriction:
+              position_harmonics: int = 0, name: str = "v", viscous: bool = True,
+              presliding: float = 0.0) -> JointFriction:
         """Friction features for a joint whose fit velocities are ``v``."""
         if kind == "linear":
             return cls("linear", float(stick_velocity))
@@ -91,7 +144,7 @@ class JointFriction:
         # domain keeps its columns (all but the bias zero there, so its weights stay at the ridge's 0)
         dom = None if np.ptp(vv) > 0 else [(-1.0, 1.0)]
         basis = FourierBasis.from_data(vv[:, None], n_harmonics, input_names=[name], domain=dom, **kw)
-        return cls("fsnn", float(stick_velocity), basis, int(position_harmonics), bool(viscous))
+        return cls("fsnn", float(stick_velocity), basis, int(position_harmonics), bool(viscous), float(presliding))
 
     def _dead(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.where(np.abs(v) < self.stick_velocity, 0.0, v)
@@ -102,7 +155,7 @@ class JointFriction:
         if self.kind == "linear":
             return 3
         assert self.basis is not None
-        return self.basis.n_neurons + int(self.viscous) + 2 * self.position_harmonics
+        return self.basis.n_neurons + int(self.viscous) + int(self.presliding > 0) + 2 * self.position_harmonics
 
     def names(self) -> list[str]:
         """Feature names."""
@@ -110,10 +163,15 @@ class JointFriction:
             return ["viscous", "coulomb", "offset"]
         assert self.basis is not None
         pos = [f"{f}({k} q)" for k in range(1, self.position_harmonics + 1) for f in ("cos", "sin")]
-        return [*self.basis.feature_names(), *(["viscous"] if self.viscous else []), *pos]
+        pre = [f"presliding(x0={self.presliding:g})"] if self.presliding > 0 else []
+        return [*self.basis.feature_names(), *(["viscous"] if self.viscous else []), *pre, *pos]
 
-    def features(self, v: NDArray[np.float64], q: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-        """Feature matrix, shape ``(n, n_features)``, for velocity ``v`` (rad/s) and angle ``q``."""
+    def features(self, v: NDArray[np.float64], q: NDArray[np.float64] | None = None,
+                 state: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """Feature matrix, shape ``(n, n_features)``, for velocity ``v`` (rad/s) and angle ``q``.
+
+        With a pre-sliding state, ``q`` is a time series (the state integrates along it from
+        0) unless ``state`` gives the state of each sample (a simulation carries its own)."""
         vv = self._dead(np.asarray(v, dtype=np.float64))
         if self.kind == "linear":
             return np.column_stack([vv, np.sign(vv), np.ones_like(vv)])
@@ -121,6 +179,10 @@ class JointFriction:
         cols = [self.basis.evaluate(vv[:, None])]
         if self.viscous:
             cols.append(vv[:, None])
+        if self.presliding > 0:
+            s = (presliding_state(np.asarray(q, dtype=np.float64), self.presliding) if state is None
+                 else np.asarray(state, dtype=np.float64))
+            cols.append(s.reshape(-1, 1))
         if self.position_harmonics:
             qq = np.asarray(q, dtype=np.float64)
             k = np.arange(1, self.position_harmonics + 1)
@@ -128,24 +190,39 @@ class JointFriction:
             cols.append(np.stack([np.cos(ang), np.sin(ang)], axis=2).reshape(qq.size, -1))
         return np.concatenate(cols, axis=1)
 
+    def advance(self, s: float, dq: float) -> float:
+        """The pre-sliding state after a displacement ``dq`` (rad) from state ``s`` (the
+        recursion of :func:`presliding_state`; ``s`` itself without a pre-sliding state)."""
+        if self.presliding <= 0 or dq == 0:
+            return float(s)
+        sg = math.copysign(1.0, dq)
+        return sg + (float(s) - sg) * math.exp(-abs(dq) / self.presliding)
+
     def curve_basis(self) -> _CurveBasis:
         """The velocity part of the features as a one-input "basis" (the FSNN neurons, then the
         viscous column): what :func:`fsnn_toolbox.model.shape.shape_constraints` needs to
         constrain the whole velocity curve, viscous term included."""
         assert self.basis is not None
-        return _CurveBasis(self.basis, self.viscous)
+        return _CurveBasis(self.basis, self.viscous, self.presliding > 0)
 
     def curve(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Friction torque (N m) at velocities ``v`` with weights ``w`` (position terms left out)."""
+        """Steady sliding friction torque (N m) at velocities ``v`` with weights ``w``
+        (position terms left out; a pre-sliding state at its sliding value ``sgn(v)``)."""
         n_pos = 2 * self.position_harmonics
-        X = self.features(v, np.zeros_like(v))
-        return X[:, :X.shape[1] - n_pos] @ np.asarray(w)[:X.shape[1] - n_pos]
+        vv = np.asarray(v, dtype=np.float64)
+        if self.kind == "linear":
+            X = self.features(vv)
+        else:
+            X = self.curve_basis().evaluate(self._dead(vv)[:, None])
+        return X @ np.asarray(w)[:X.shape[1]] if n_pos == 0 or self.kind == "linear" else \
+            X @ np.asarray(w)[:self.n_features - n_pos]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
         return {"kind": self.kind, "stick_velocity": self.stick_velocity,
                 "basis": None if self.basis is None else self.basis.to_dict(),
-                "position_harmonics": self.position_harmonics, "viscous": self.viscous}
+                "position_harmonics": self.position_harmonics, "viscous": self.viscous,
+                "presliding": self.presliding}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> JointFriction:
@@ -154,5 +231,8 @@ class JointFriction:
         sv = float(d["stick_velocity"])
         if not (math.isfinite(sv) and sv >= 0):
             raise ValueError("stick_velocity must be >= 0")
+        x0 = float(d.get("presliding", 0.0))
+        if not (math.isfinite(x0) and x0 >= 0):
+            raise ValueError("presliding must be >= 0")
         return cls(str(d["kind"]), sv, None if b is None else FourierBasis.from_dict(b),
-                   int(d.get("position_harmonics", 0)), bool(d.get("viscous", True)))
+                   int(d.get("position_harmonics", 0)), bool(d.get("viscous", True)), x0)

@@ -144,7 +144,7 @@ class RunRegressors:
 
 
 def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[JointFriction],
-                  payloads: Sequence[float] = ()) -> NDArray[np.float64]:
+                  payloads: Sequence[float] = (), states: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """The IDIM design matrix of one run: base columns, each joint's friction block, then
     the first moment ``m c`` (3 columns) of each identified payload.
 
@@ -159,6 +159,9 @@ def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[Jo
     payloads : sequence of float
         Masses (kg) of the payloads whose first moment is identified; a block is zero on
         runs with another payload.
+    states : ndarray, optional
+        ``(n, nj)`` pre-sliding states to use (a simulation's); default: each joint's state
+        integrated along the run's joint angle from 0.
 
     Returns
     -------
@@ -169,7 +172,7 @@ def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[Jo
     n, nj = log.q.shape
     blocks = [rr.W[:, :, list(base.index)]]
     for j, fr in enumerate(friction):
-        F = fr.features(log.v[:, j], log.q[:, j])
+        F = fr.features(log.v[:, j], log.q[:, j], None if states is None else states[:, j])
         B = np.zeros((n, nj, F.shape[1]))
         B[:, j, :] = F
         blocks.append(B)
@@ -219,6 +222,8 @@ class FrictionFit:
     payload_masses : tuple of float
         Payloads (kg) whose first moment ``m c`` (kg m, flange frame, beyond the given centre)
         is identified: the last ``3 len(payload_masses)`` entries of ``theta``.
+    presliding : float
+        The chosen pre-sliding distance (rad) of every joint's Dahl state; 0: none.
     """
 
     kind: str
@@ -231,6 +236,7 @@ class FrictionFit:
     joint_sigma: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     standard: NDArray[np.float64] | None = None
     payload_masses: tuple[float, ...] = ()
+    presliding: float = 0.0
 
     def payload_moment(self, mass: float) -> NDArray[np.float64] | None:
         """The identified first moment (kg m) of the payload of ``mass`` kg, or None."""
@@ -335,7 +341,7 @@ def _stack(runs: Sequence[RunRegressors], base: BaseParameters, friction: Sequen
 
 
 def _make_friction(kind: str, runs: Sequence[RunRegressors], spec: FrictionSpec, nh: int | None,
-                   joint_names: Sequence[str]) -> list[JointFriction]:
+                   joint_names: Sequence[str], presliding: float = 0.0) -> list[JointFriction]:
     """Each joint's friction features; an FSNN basis spans the fit runs' velocities (inputs
     only: every fold of the cross-validation uses the same basis)."""
     nj = runs[0].log.q.shape[1]
@@ -346,7 +352,7 @@ def _make_friction(kind: str, runs: Sequence[RunRegressors], spec: FrictionSpec,
                                        stribeck_velocity=spec.stribeck_velocity,
                                        stick_velocity=spec.stick_velocity,
                                        position_harmonics=spec.position_harmonics if kind == "fsnn" else 0,
-                                       name=f"{joint_names[j]}.v"))
+                                       name=f"{joint_names[j]}.v", presliding=presliding))
     return out
 
 
@@ -415,7 +421,8 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
         The fit runs.
     base : BaseParameters
     spec : FrictionSpec
-        Candidates (``n_harmonics``, ``ridge``), the jump neuron, the stick velocity, folds.
+        Candidates (``n_harmonics``, ``presliding``, ``ridge``; the linear baseline: ridge
+        only), the jump neuron, the stick velocity, folds.
     joint_names : sequence of str
     filtered : bool
         Fit on the low-passed torque (scores are always on the logged torque).
@@ -430,12 +437,13 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
         raise ParameterError(f"friction model must be 'fsnn' or 'linear', got {kind!r}")
     folds = _folds(runs, spec.folds)
     harmonics: tuple[int | None, ...] = spec.n_harmonics if kind == "fsnn" else (None,)
-    many = len(spec.ridge) * len(harmonics) > 1
+    presl: tuple[float, ...] = tuple(sorted(set(spec.presliding))) if kind == "fsnn" else (0.0,)
+    many = len(spec.ridge) * len(harmonics) * len(presl) > 1
     table: list[dict[str, Any]] = []
-    best: tuple[float, int, float] | None = None
-    chosen: tuple[int | None, float, list[JointFriction], _Grams, Any] | None = None
-    for nh in harmonics:
-        fr = _make_friction(kind, runs, spec, nh, joint_names)
+    best: tuple[float, int, float, float] | None = None
+    chosen: tuple[int | None, float, list[JointFriction], _Grams, Any, float] | None = None
+    for nh, x0 in ((h, x) for h in harmonics for x in presl):
+        fr = _make_friction(kind, runs, spec, nh, joint_names, x0)
         X, y, y_raw = _stack(runs, base, fr, filtered, payloads)
         cons = (friction_constraints(fr, len(base.index), spec.shape, 3 * len(payloads))
                 if kind == "fsnn" and spec.shape else None)
@@ -447,14 +455,15 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
                 th, _, _ = _wls(g_all - gh, rg, cons)
                 scores.append(float(np.nanmean(relative_error(X[m] @ th, y_raw[m]))))
             score = float(np.mean(scores)) if scores else math.nan
-            table.append({"n_harmonics": nh, "ridge": rg, "folds": scores, "score": score if scores else None})
-            key = (score if scores else 0.0, nh or 0, -rg)
+            table.append({"n_harmonics": nh, "presliding": x0, "ridge": rg, "folds": scores,
+                          "score": score if scores else None})
+            key = (score if scores else 0.0, nh or 0, x0, -rg)
             if best is None or key < best:
-                best, chosen = key, (nh, rg, fr, g_all, cons)
+                best, chosen = key, (nh, rg, fr, g_all, cons, x0)
     assert chosen is not None
-    nh_b, rg_b, fr_b, g_b, cons_b = chosen
+    nh_b, rg_b, fr_b, g_b, cons_b, x0_b = chosen
     th, std, sig = _wls(g_b, rg_b, cons_b)
-    return FrictionFit(kind, fr_b, th, std, nh_b, rg_b, table, sig, None, tuple(payloads))
+    return FrictionFit(kind, fr_b, th, std, nh_b, rg_b, table, sig, None, tuple(payloads), x0_b)
 
 
 def data_hash(logs: Sequence[RobotLog]) -> str:
@@ -523,4 +532,4 @@ def make_physical(fit: FrictionFit, runs: Sequence[RunRegressors], base: BasePar
     beta = std_part[list(base.index)] + base.grouping @ std_part[list(base.dependent)]
     theta = np.concatenate([beta, th[p_full:]])
     return FrictionFit(fit.kind, fit.friction, theta, fit.std, fit.n_harmonics, fit.ridge, fit.cv, fit.joint_sigma,
-                       std_part, fit.payload_masses)
+                       std_part, fit.payload_masses, fit.presliding)

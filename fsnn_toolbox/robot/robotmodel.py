@@ -253,10 +253,11 @@ class RobotModel:
                               "stribeck_velocity": self.friction_spec.stribeck_velocity,
                               "stick_velocity": self.friction_spec.stick_velocity,
                               "position_harmonics": self.friction_spec.position_harmonics,
-                              "folds": self.friction_spec.folds, "shape": self.friction_spec.shape},
+                              "folds": self.friction_spec.folds, "shape": self.friction_spec.shape,
+                              "presliding": list(self.friction_spec.presliding)},
             "models": {k: {"theta": f.theta.tolist(), "std": f.std.tolist(), "n_harmonics": f.n_harmonics,
                            "standard": None if f.standard is None else f.standard.tolist(),
-                           "payload_masses": list(f.payload_masses),
+                           "payload_masses": list(f.payload_masses), "presliding": f.presliding,
                            "ridge": f.ridge, "cv": f.cv, "joint_sigma": f.joint_sigma.tolist(),
                            "friction": [fr.to_dict() for fr in f.friction]} for k, f in self.fits.items()},
             "fit_runs": self.fit_runs, "data_sha256": self.data_sha256,
@@ -296,7 +297,8 @@ class RobotModel:
                                  ridge=tuple(fs["ridge"]), jump=fs["jump"],
                                  stribeck_velocity=fs["stribeck_velocity"], stick_velocity=fs["stick_velocity"],
                                  position_harmonics=fs["position_harmonics"], folds=fs["folds"],
-                                 shape=fs.get("shape"))
+                                 shape=fs.get("shape"),
+                                 presliding=tuple(float(x) for x in fs.get("presliding", [0.0])))
             fits = {}
             for k, m in d["models"].items():
                 fr = [JointFriction.from_dict(x) for x in m["friction"]]
@@ -311,7 +313,8 @@ class RobotModel:
                 fits[k] = FrictionFit(k, fr, theta, np.asarray(m["std"], dtype=np.float64), m["n_harmonics"],
                                       float(m["ridge"]), m.get("cv", []),
                                       np.asarray(m.get("joint_sigma", []), dtype=np.float64),
-                                      None if std_p is None else np.asarray(std_p, dtype=np.float64), pm)
+                                      None if std_p is None else np.asarray(std_p, dtype=np.float64), pm,
+                                      float(m.get("presliding", 0.0)))
             if set(fits) != set(MODEL_KINDS):
                 raise ModelFileError(f"{label}: models must be {list(MODEL_KINDS)}, got {sorted(fits)}")
             return cls(name=str(d["name"]), arm=arm, drive_gains=tuple(float(g) for g in d["drive_gains"]),

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SimulationError
+from .friction import presliding_state
 from .idim import RunRegressors, design_matrix
 from .logs import RobotLog
 
@@ -26,13 +27,14 @@ __all__ = ["simulate_window", "simulate_windows"]
 
 
 def _torque(model: Any, kind: str, log: RobotLog, q: NDArray[np.float64], v: NDArray[np.float64],
-            a: NDArray[np.float64]) -> NDArray[np.float64]:
+            a: NDArray[np.float64], states: NDArray[np.float64]) -> NDArray[np.float64]:
     n = q.shape[0]
     sub = RobotLog(log.label, np.zeros(n), q, v, a, np.zeros_like(q), np.zeros_like(q), log.payload_mass,
                    log.payload_com)
     rr = RunRegressors.build(model.arm, sub, armature=model.armature)
     fit = model.fits[kind]
-    return np.asarray(design_matrix(rr, model.base, fit.friction, fit.payload_masses) @ fit.theta + rr.payload)
+    X = design_matrix(rr, model.base, fit.friction, fit.payload_masses, states)
+    return np.asarray(X @ fit.theta + rr.payload)
 
 
 def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, kind: str = "fsnn",
@@ -73,10 +75,15 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
         inv[arm.order] = np.arange(arm.order.size)
         w_f = fit.split(model.n_base)[1]
 
-        def aba(q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64]) -> NDArray[np.float64]:
-            f = np.array([fr.features(v[j:j + 1], q[j:j + 1])[0] @ w_f[j] for j, fr in enumerate(fit.friction)])
+        def aba(q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64],
+                st: NDArray[np.float64]) -> NDArray[np.float64]:
+            f = np.array([fr.features(v[j:j + 1], q[j:j + 1], st[j:j + 1])[0] @ w_f[j]
+                          for j, fr in enumerate(fit.friction)])
             return np.asarray(pin.aba(pm, pd, q[inv], v[inv], (tau - f)[inv]))[arm.order]
     stop = min(start + n_samples, log.n_samples)
+    # each joint's pre-sliding state: the log's up to the window's start, then the simulation's
+    st = np.array([presliding_state(log.q[:start + 1, j], fr.presliding)[-1] if fr.presliding > 0 else 0.0
+                   for j, fr in enumerate(fit.friction)])
     q = log.q[start].copy()
     v = log.v[start].copy()
     dt = float(log.t[1] - log.t[0]) / substeps
@@ -88,14 +95,15 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
             frac = s / substeps
             tau = log.tau[k] if k + 1 >= stop else (1 - frac) * log.tau[k] + frac * log.tau[k + 1]
             if aba is not None:
-                acc = aba(q, v, tau)
+                acc = aba(q, v, tau, st)
                 v = v + dt * acc
                 q = q + dt * v
+                st = np.array([fr.advance(st[j], dt * v[j]) for j, fr in enumerate(fit.friction)])
                 continue
             Q = np.repeat(q[None, :], nj + 1, axis=0)
             V = np.repeat(v[None, :], nj + 1, axis=0)
             A = np.vstack([np.zeros(nj), eye])
-            T = _torque(model, kind, log, Q, V, A)
+            T = _torque(model, kind, log, Q, V, A, np.repeat(st[None, :], nj + 1, axis=0))
             M = (T[1:] - T[0]).T
             try:
                 acc = np.linalg.solve(M, tau - T[0])
@@ -106,6 +114,7 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
                                       f"sample {k} (the base parameters are not a physical arm there)")
             v = v + dt * acc
             q = q + dt * v
+            st = np.array([fr.advance(st[j], dt * v[j]) for j, fr in enumerate(fit.friction)])
     ql = log.q[start:stop]
     return {"t": log.t[start:stop], "q": out, "q_log": ql,
             "rms_rad": np.sqrt(np.mean((out - ql) ** 2, axis=0)).tolist(),

@@ -18,6 +18,7 @@
     [friction]                          # per joint: FSNN of the joint velocity + jump neuron, and
                                         # the linear viscous + Coulomb + offset baseline (both fitted)
     n_harmonics = [2, 3, 5, 8]          # candidates: chosen by cross-validation on the runs
+    presliding = [0, 3e-4, 1e-3, 3e-3]  # Dahl pre-sliding distance, rad (0: none); CV candidates
     [[run]]
     file = "ur-20_02_12-40sec_12harm.csv"
     [[run]]
@@ -84,6 +85,9 @@ class FrictionTable(Table):
     stribeck_velocity: Annotated[float, Field(description="a velocity > 0, rad/s", gt=0)] = 0.05
     stick_velocity: Annotated[float, Field(description="a velocity >= 0, rad/s", ge=0)] = 0.01
     position_harmonics: Annotated[int, Field(description="an int in [0, 30]", ge=0, le=30)] = 0
+    presliding: Annotated[float | list[float], Field(
+        description="a pre-sliding distance >= 0 in rad (0: no pre-sliding state) or a list of candidates")] = \
+        [0.0, 3e-4, 1e-3, 3e-3]
     folds: Annotated[int, Field(description="an int in [2, 20]", ge=2, le=20)] = 4
     shape: Annotated[str | None, Field(description="a shape spec such as 'physical,bias' "
                                        "(fsnn_toolbox.model.shape.ShapeSpec.parse)")] = None
@@ -188,6 +192,7 @@ class FrictionSpec:
     position_harmonics: int = 0
     folds: int = 4
     shape: str | None = None
+    presliding: tuple[float, ...] = (0.0, 3e-4, 1e-3, 3e-3)
 
 
 @dataclass(frozen=True)
@@ -320,6 +325,10 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
     if not rg or not all(math.isfinite(x) and x >= 0 for x in rg):
         raise ConfigError(f"{src}: friction.ridge must be a number >= 0 or a non-empty list of them, "
                           f"got {fr.ridge!r}")
+    ps = tuple(float(x) for x in fr.presliding) if isinstance(fr.presliding, list) else (float(fr.presliding),)
+    if not ps or not all(math.isfinite(x) and 0 <= x <= 1 for x in ps):
+        raise ConfigError(f"{src}: friction.presliding must be a distance in [0, 1] rad or a non-empty list "
+                          f"of them, got {fr.presliding!r}")
     if fr.shape is not None:
         from ..model.shape import ShapeSpec
 
@@ -329,7 +338,8 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
             raise ConfigError(f"{src}: friction.shape {fr.shape!r}: {exc}") from None
     friction = FrictionSpec(n_harmonics=nh, ridge=rg, jump=fr.jump,
                             stribeck_velocity=fr.stribeck_velocity, stick_velocity=fr.stick_velocity,
-                            position_harmonics=fr.position_harmonics, folds=fr.folds, shape=fr.shape)
+                            position_harmonics=fr.position_harmonics, folds=fr.folds, shape=fr.shape,
+                            presliding=ps)
     ft = doc.fit or FitTable.model_validate({})
     runs = []
     for i, rt in enumerate(doc.run):
