@@ -226,7 +226,11 @@ def _export(args: argparse.Namespace) -> int:
     payload = {"joint": jname, "header": str(res.header), "source": str(res.source),
                "functions": list(res.functions)}
     inputs = "x = {v, v} (the joint velocity twice, rad/s)" if res.n_linear else "x = {v} (rad/s)"
-    emit(args, payload, f"joint {jname}: wrote {res.header} and {res.source} (input {inputs}; output N m)")
+    fr = model.fits["fsnn"].friction[model.joint_names.index(jname)]
+    note = ("; the steady sliding curve: the load-dependent term is not in it (zero load)" if fr.load else "")
+    if fr.load:
+        payload["note"] = "steady sliding curve at zero load (the model's load-dependent term is left out)"
+    emit(args, payload, f"joint {jname}: wrote {res.header} and {res.source} (input {inputs}; output N m){note}")
     return 0
 
 

@@ -26,6 +26,14 @@ the friction it had when it stopped — which the stick band cannot (it sets the
 terms to zero there).  A run starts at ``s = 0`` (the state before the log is not known).
 The steady sliding curve (:meth:`JointFriction.curve`, what the shape constraints and the C
 compensator see) takes ``s = sgn(v)``.
+
+Load-dependent friction (``load = True``, ``fsnn`` only): one more column ``|tau_load| s``
+(``|tau_load| sgn(v)`` without a pre-sliding state), a Coulomb friction that grows with the
+torque the joint transmits (the gear teeth's normal force; M. Hamon, M. Gautier, P. Garrec,
+"Dynamic identification of robots with a dry friction model depending on load and velocity",
+IROS 2010).  ``tau_load`` is the joint's rigid-body torque by the URDF's *nominal* inertias
+(and the run's payload) at the logged motion, so the feature is fixed before any fit and the
+solve stays one linear least squares.  It is left out of the steady curve (the curve at no load).
 """
 
 from __future__ import annotations
@@ -117,6 +125,8 @@ class JointFriction:
         from model files that have no viscous column.
     presliding : float
         Pre-sliding distance ``x0`` (rad) of the Dahl memory state (``fsnn`` only); 0: none.
+    load : bool
+        A load-dependent Coulomb column (``fsnn`` only; see the module docstring).
     """
 
     kind: str
@@ -125,12 +135,13 @@ class JointFriction:
     position_harmonics: int = 0
     viscous: bool = True
     presliding: float = 0.0
+    load: bool = False
 
     @classmethod
     def build(cls, kind: str, v: NDArray[np.float64], *, n_harmonics: int = 3, jump: str = "sign",
               stribeck_velocity: float = 0.05, stick_velocity: float = 0.01,
               position_harmonics: int = 0, name: str = "v", viscous: bool = True,
-              presliding: float = 0.0) -> JointFriction:
+              presliding: float = 0.0, load: bool = False) -> JointFriction:
         """Friction features for a joint whose fit velocities are ``v``."""
         if kind == "linear":
             return cls("linear", float(stick_velocity))
@@ -144,7 +155,8 @@ class JointFriction:
         # domain keeps its columns (all but the bias zero there, so its weights stay at the ridge's 0)
         dom = None if np.ptp(vv) > 0 else [(-1.0, 1.0)]
         basis = FourierBasis.from_data(vv[:, None], n_harmonics, input_names=[name], domain=dom, **kw)
-        return cls("fsnn", float(stick_velocity), basis, int(position_harmonics), bool(viscous), float(presliding))
+        return cls("fsnn", float(stick_velocity), basis, int(position_harmonics), bool(viscous), float(presliding),
+                   bool(load))
 
     def _dead(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.where(np.abs(v) < self.stick_velocity, 0.0, v)
@@ -155,7 +167,8 @@ class JointFriction:
         if self.kind == "linear":
             return 3
         assert self.basis is not None
-        return self.basis.n_neurons + int(self.viscous) + int(self.presliding > 0) + 2 * self.position_harmonics
+        return (self.basis.n_neurons + int(self.viscous) + int(self.presliding > 0) + int(self.load)
+                + 2 * self.position_harmonics)
 
     def names(self) -> list[str]:
         """Feature names."""
@@ -164,14 +177,17 @@ class JointFriction:
         assert self.basis is not None
         pos = [f"{f}({k} q)" for k in range(1, self.position_harmonics + 1) for f in ("cos", "sin")]
         pre = [f"presliding(x0={self.presliding:g})"] if self.presliding > 0 else []
-        return [*self.basis.feature_names(), *(["viscous"] if self.viscous else []), *pre, *pos]
+        ld = ["load*presliding" if self.presliding > 0 else "load*sign"] if self.load else []
+        return [*self.basis.feature_names(), *(["viscous"] if self.viscous else []), *pre, *ld, *pos]
 
     def features(self, v: NDArray[np.float64], q: NDArray[np.float64] | None = None,
-                 state: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+                 state: NDArray[np.float64] | None = None,
+                 load_torque: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """Feature matrix, shape ``(n, n_features)``, for velocity ``v`` (rad/s) and angle ``q``.
 
         With a pre-sliding state, ``q`` is a time series (the state integrates along it from
-        0) unless ``state`` gives the state of each sample (a simulation carries its own)."""
+        0) unless ``state`` gives the state of each sample (a simulation carries its own).
+        With ``load``, ``load_torque`` (N m, per sample) is the joint's nominal rigid-body torque."""
         vv = self._dead(np.asarray(v, dtype=np.float64))
         if self.kind == "linear":
             return np.column_stack([vv, np.sign(vv), np.ones_like(vv)])
@@ -183,6 +199,11 @@ class JointFriction:
             s = (presliding_state(np.asarray(q, dtype=np.float64), self.presliding) if state is None
                  else np.asarray(state, dtype=np.float64))
             cols.append(s.reshape(-1, 1))
+        if self.load:
+            if load_torque is None:
+                raise ValueError("a load-dependent friction needs the joint's load torque")
+            sl = cols[-1][:, 0] if self.presliding > 0 else np.sign(vv)
+            cols.append((np.abs(np.asarray(load_torque, dtype=np.float64)) * sl).reshape(-1, 1))
         if self.position_harmonics:
             qq = np.asarray(q, dtype=np.float64)
             k = np.arange(1, self.position_harmonics + 1)
@@ -208,21 +229,16 @@ class JointFriction:
     def curve(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
         """Steady sliding friction torque (N m) at velocities ``v`` with weights ``w``
         (position terms left out; a pre-sliding state at its sliding value ``sgn(v)``)."""
-        n_pos = 2 * self.position_harmonics
         vv = np.asarray(v, dtype=np.float64)
-        if self.kind == "linear":
-            X = self.features(vv)
-        else:
-            X = self.curve_basis().evaluate(self._dead(vv)[:, None])
-        return X @ np.asarray(w)[:X.shape[1]] if n_pos == 0 or self.kind == "linear" else \
-            X @ np.asarray(w)[:self.n_features - n_pos]
+        X = self.features(vv) if self.kind == "linear" else self.curve_basis().evaluate(self._dead(vv)[:, None])
+        return X @ np.asarray(w)[:X.shape[1]]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form."""
         return {"kind": self.kind, "stick_velocity": self.stick_velocity,
                 "basis": None if self.basis is None else self.basis.to_dict(),
                 "position_harmonics": self.position_harmonics, "viscous": self.viscous,
-                "presliding": self.presliding}
+                "presliding": self.presliding, "load": self.load}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> JointFriction:
@@ -235,4 +251,4 @@ class JointFriction:
         if not (math.isfinite(x0) and x0 >= 0):
             raise ValueError("presliding must be >= 0")
         return cls(str(d["kind"]), sv, None if b is None else FourierBasis.from_dict(b),
-                   int(d.get("position_harmonics", 0)), bool(d.get("viscous", True)), x0)
+                   int(d.get("position_harmonics", 0)), bool(d.get("viscous", True)), x0, bool(d.get("load", False)))

@@ -123,12 +123,15 @@ def base_parameters(W: NDArray[np.float64], names: Sequence[str], *, rtol: float
 
 @dataclass
 class RunRegressors:
-    """One run's rigid-body regressor, armature columns and known payload torque."""
+    """One run's rigid-body regressor, armature columns and known payload torque (and the
+    rigid-body torque of the URDF's nominal inertias with the payload: a load-dependent
+    friction's load)."""
 
     log: RobotLog
     W: NDArray[np.float64]          # (n, nj, 10 nj + nj)
     payload: NDArray[np.float64]    # (n, nj)
     P: NDArray[np.float64] | None = None   # (n, nj, 3): per unit first moment of the payload
+    tau_nominal: NDArray[np.float64] | None = None  # (n, nj)
 
     @classmethod
     def build(cls, arm: Arm, log: RobotLog, *, armature: bool = True) -> RunRegressors:
@@ -140,11 +143,12 @@ class RunRegressors:
         A = np.zeros((n, nj, nj))
         if armature:
             A[:, np.arange(nj), np.arange(nj)] = log.a
-        return cls(log, np.concatenate([Y, A], axis=2), pl, P)
+        return cls(log, np.concatenate([Y, A], axis=2), pl, P, Y @ arm.nominal_params() + pl)
 
 
 def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[JointFriction],
-                  payloads: Sequence[float] = (), states: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+                  payloads: Sequence[float] = (), states: NDArray[np.float64] | None = None,
+                  loads: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """The IDIM design matrix of one run: base columns, each joint's friction block, then
     the first moment ``m c`` (3 columns) of each identified payload.
 
@@ -162,6 +166,9 @@ def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[Jo
     states : ndarray, optional
         ``(n, nj)`` pre-sliding states to use (a simulation's); default: each joint's state
         integrated along the run's joint angle from 0.
+    loads : ndarray, optional
+        ``(n, nj)`` load torques of a load-dependent friction (a simulation's); default: the
+        run's nominal rigid-body torque (``rr.tau_nominal``).
 
     Returns
     -------
@@ -172,7 +179,9 @@ def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[Jo
     n, nj = log.q.shape
     blocks = [rr.W[:, :, list(base.index)]]
     for j, fr in enumerate(friction):
-        F = fr.features(log.v[:, j], log.q[:, j], None if states is None else states[:, j])
+        lt = loads if loads is not None else rr.tau_nominal
+        F = fr.features(log.v[:, j], log.q[:, j], None if states is None else states[:, j],
+                        None if lt is None else lt[:, j])
         B = np.zeros((n, nj, F.shape[1]))
         B[:, j, :] = F
         blocks.append(B)
@@ -224,6 +233,8 @@ class FrictionFit:
         is identified: the last ``3 len(payload_masses)`` entries of ``theta``.
     presliding : float
         The chosen pre-sliding distance (rad) of every joint's Dahl state; 0: none.
+    load : bool
+        Whether the chosen friction has the load-dependent column.
     """
 
     kind: str
@@ -237,6 +248,7 @@ class FrictionFit:
     standard: NDArray[np.float64] | None = None
     payload_masses: tuple[float, ...] = ()
     presliding: float = 0.0
+    load: bool = False
 
     def payload_moment(self, mass: float) -> NDArray[np.float64] | None:
         """The identified first moment (kg m) of the payload of ``mass`` kg, or None."""
@@ -341,7 +353,7 @@ def _stack(runs: Sequence[RunRegressors], base: BaseParameters, friction: Sequen
 
 
 def _make_friction(kind: str, runs: Sequence[RunRegressors], spec: FrictionSpec, nh: int | None,
-                   joint_names: Sequence[str], presliding: float = 0.0) -> list[JointFriction]:
+                   joint_names: Sequence[str], presliding: float = 0.0, load: bool = False) -> list[JointFriction]:
     """Each joint's friction features; an FSNN basis spans the fit runs' velocities (inputs
     only: every fold of the cross-validation uses the same basis)."""
     nj = runs[0].log.q.shape[1]
@@ -352,7 +364,7 @@ def _make_friction(kind: str, runs: Sequence[RunRegressors], spec: FrictionSpec,
                                        stribeck_velocity=spec.stribeck_velocity,
                                        stick_velocity=spec.stick_velocity,
                                        position_harmonics=spec.position_harmonics if kind == "fsnn" else 0,
-                                       name=f"{joint_names[j]}.v", presliding=presliding))
+                                       name=f"{joint_names[j]}.v", presliding=presliding, load=load))
     return out
 
 
@@ -421,8 +433,8 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
         The fit runs.
     base : BaseParameters
     spec : FrictionSpec
-        Candidates (``n_harmonics``, ``presliding``, ``ridge``; the linear baseline: ridge
-        only), the jump neuron, the stick velocity, folds.
+        Candidates (``n_harmonics``, ``presliding``, ``load``, ``ridge``; the linear baseline:
+        ridge only), the jump neuron, the stick velocity, folds.
     joint_names : sequence of str
     filtered : bool
         Fit on the low-passed torque (scores are always on the logged torque).
@@ -438,12 +450,13 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
     folds = _folds(runs, spec.folds)
     harmonics: tuple[int | None, ...] = spec.n_harmonics if kind == "fsnn" else (None,)
     presl: tuple[float, ...] = tuple(sorted(set(spec.presliding))) if kind == "fsnn" else (0.0,)
-    many = len(spec.ridge) * len(harmonics) * len(presl) > 1
+    loads: tuple[bool, ...] = tuple(sorted(set(spec.load))) if kind == "fsnn" else (False,)
+    many = len(spec.ridge) * len(harmonics) * len(presl) * len(loads) > 1
     table: list[dict[str, Any]] = []
-    best: tuple[float, int, float, float] | None = None
-    chosen: tuple[int | None, float, list[JointFriction], _Grams, Any, float] | None = None
-    for nh, x0 in ((h, x) for h in harmonics for x in presl):
-        fr = _make_friction(kind, runs, spec, nh, joint_names, x0)
+    best: tuple[float, int, float, bool, float] | None = None
+    chosen: tuple[int | None, float, list[JointFriction], _Grams, Any, float, bool] | None = None
+    for nh, x0, ld in ((h, x, b) for h in harmonics for x in presl for b in loads):
+        fr = _make_friction(kind, runs, spec, nh, joint_names, x0, ld)
         X, y, y_raw = _stack(runs, base, fr, filtered, payloads)
         cons = (friction_constraints(fr, len(base.index), spec.shape, 3 * len(payloads))
                 if kind == "fsnn" and spec.shape else None)
@@ -455,15 +468,15 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
                 th, _, _ = _wls(g_all - gh, rg, cons)
                 scores.append(float(np.nanmean(relative_error(X[m] @ th, y_raw[m]))))
             score = float(np.mean(scores)) if scores else math.nan
-            table.append({"n_harmonics": nh, "presliding": x0, "ridge": rg, "folds": scores,
+            table.append({"n_harmonics": nh, "presliding": x0, "load": ld, "ridge": rg, "folds": scores,
                           "score": score if scores else None})
-            key = (score if scores else 0.0, nh or 0, x0, -rg)
+            key = (score if scores else 0.0, nh or 0, x0, ld, -rg)
             if best is None or key < best:
-                best, chosen = key, (nh, rg, fr, g_all, cons, x0)
+                best, chosen = key, (nh, rg, fr, g_all, cons, x0, ld)
     assert chosen is not None
-    nh_b, rg_b, fr_b, g_b, cons_b, x0_b = chosen
+    nh_b, rg_b, fr_b, g_b, cons_b, x0_b, ld_b = chosen
     th, std, sig = _wls(g_b, rg_b, cons_b)
-    return FrictionFit(kind, fr_b, th, std, nh_b, rg_b, table, sig, None, tuple(payloads), x0_b)
+    return FrictionFit(kind, fr_b, th, std, nh_b, rg_b, table, sig, None, tuple(payloads), x0_b, ld_b)
 
 
 def data_hash(logs: Sequence[RobotLog]) -> str:
@@ -532,4 +545,4 @@ def make_physical(fit: FrictionFit, runs: Sequence[RunRegressors], base: BasePar
     beta = std_part[list(base.index)] + base.grouping @ std_part[list(base.dependent)]
     theta = np.concatenate([beta, th[p_full:]])
     return FrictionFit(fit.kind, fit.friction, theta, fit.std, fit.n_harmonics, fit.ridge, fit.cv, fit.joint_sigma,
-                       std_part, fit.payload_masses, fit.presliding)
+                       std_part, fit.payload_masses, fit.presliding, fit.load)

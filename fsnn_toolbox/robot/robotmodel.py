@@ -179,9 +179,10 @@ class RobotModel:
         includes, shaped or not; a model file without a viscous column gives the velocity
         alone), for the C exporter.
 
-        The regressor is fitted on 2001 points of the model's own curve with the same basis, so
-        it reproduces the friction to rounding (checked; a mismatch over 1e-9 of the curve's
-        range is an error).  The stick band is not part of it: below ``stick_velocity`` the
+        The regressor is fitted on 2001 points of the model's own steady sliding curve
+        (:meth:`friction_curve`: a pre-sliding state at ``sgn(v)``, a load-dependent term at
+        zero load) with the same basis, so it reproduces that curve to rounding (checked; a
+        mismatch over 1e-9 of the curve's range is an error).  The stick band is not part of it: below ``stick_velocity`` the
         compensator gives the curve's sliding value (a feed-forward should fade out there).
 
         Parameters
@@ -254,10 +255,12 @@ class RobotModel:
                               "stick_velocity": self.friction_spec.stick_velocity,
                               "position_harmonics": self.friction_spec.position_harmonics,
                               "folds": self.friction_spec.folds, "shape": self.friction_spec.shape,
-                              "presliding": list(self.friction_spec.presliding)},
+                              "presliding": list(self.friction_spec.presliding),
+                              "load": list(self.friction_spec.load)},
             "models": {k: {"theta": f.theta.tolist(), "std": f.std.tolist(), "n_harmonics": f.n_harmonics,
                            "standard": None if f.standard is None else f.standard.tolist(),
                            "payload_masses": list(f.payload_masses), "presliding": f.presliding,
+                           "load": f.load,
                            "ridge": f.ridge, "cv": f.cv, "joint_sigma": f.joint_sigma.tolist(),
                            "friction": [fr.to_dict() for fr in f.friction]} for k, f in self.fits.items()},
             "fit_runs": self.fit_runs, "data_sha256": self.data_sha256,
@@ -298,7 +301,8 @@ class RobotModel:
                                  stribeck_velocity=fs["stribeck_velocity"], stick_velocity=fs["stick_velocity"],
                                  position_harmonics=fs["position_harmonics"], folds=fs["folds"],
                                  shape=fs.get("shape"),
-                                 presliding=tuple(float(x) for x in fs.get("presliding", [0.0])))
+                                 presliding=tuple(float(x) for x in fs.get("presliding", [0.0])),
+                                 load=tuple(bool(x) for x in fs.get("load", [False])))
             fits = {}
             for k, m in d["models"].items():
                 fr = [JointFriction.from_dict(x) for x in m["friction"]]
@@ -314,7 +318,7 @@ class RobotModel:
                                       float(m["ridge"]), m.get("cv", []),
                                       np.asarray(m.get("joint_sigma", []), dtype=np.float64),
                                       None if std_p is None else np.asarray(std_p, dtype=np.float64), pm,
-                                      float(m.get("presliding", 0.0)))
+                                      float(m.get("presliding", 0.0)), bool(m.get("load", False)))
             if set(fits) != set(MODEL_KINDS):
                 raise ModelFileError(f"{label}: models must be {list(MODEL_KINDS)}, got {sorted(fits)}")
             return cls(name=str(d["name"]), arm=arm, drive_gains=tuple(float(g) for g in d["drive_gains"]),
@@ -388,7 +392,9 @@ def fit_robot(spec: RobotSpec, *, logs: Sequence[RobotLog] | None = None,
     kinds = ("fsnn", "linear")
     payloads = sorted({r.payload_mass for r in logs if r.payload_mass > 0}) if spec.payload == "identify" else []
     for k in kinds:
-        n_cand = len(spec.friction.ridge) * (len(spec.friction.n_harmonics) if k == "fsnn" else 1)
+        fsp = spec.friction
+        n_cand = len(fsp.ridge) * (len(fsp.n_harmonics) * len(set(fsp.presliding)) * len(set(fsp.load))
+                                   if k == "fsnn" else 1)
         say(f"{k} friction: {n_cand} candidate(s) x {spec.friction.folds} folds"
             + (" (shape-constrained QPs)" if k == "fsnn" and spec.friction.shape else ""))
         fits[k] = fit_friction_model(k, runs, base, spec.friction, arm.joint_names, filtered=spec.filter_torque,

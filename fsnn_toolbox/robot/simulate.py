@@ -26,14 +26,19 @@ from .logs import RobotLog
 __all__ = ["simulate_window", "simulate_windows"]
 
 
-def _torque(model: Any, kind: str, log: RobotLog, q: NDArray[np.float64], v: NDArray[np.float64],
-            a: NDArray[np.float64], states: NDArray[np.float64]) -> NDArray[np.float64]:
+def _regressors(model: Any, log: RobotLog, q: NDArray[np.float64], v: NDArray[np.float64],
+                a: NDArray[np.float64]) -> RunRegressors:
     n = q.shape[0]
     sub = RobotLog(log.label, np.zeros(n), q, v, a, np.zeros_like(q), np.zeros_like(q), log.payload_mass,
                    log.payload_com)
-    rr = RunRegressors.build(model.arm, sub, armature=model.armature)
+    return RunRegressors.build(model.arm, sub, armature=model.armature)
+
+
+def _torque(model: Any, kind: str, log: RobotLog, q: NDArray[np.float64], v: NDArray[np.float64],
+            a: NDArray[np.float64], states: NDArray[np.float64], loads: NDArray[np.float64]) -> NDArray[np.float64]:
+    rr = _regressors(model, log, q, v, a)
     fit = model.fits[kind]
-    X = design_matrix(rr, model.base, fit.friction, fit.payload_masses, states)
+    X = design_matrix(rr, model.base, fit.friction, fit.payload_masses, states, loads)
     return np.asarray(X @ fit.theta + rr.payload)
 
 
@@ -76,8 +81,8 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
         w_f = fit.split(model.n_base)[1]
 
         def aba(q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64],
-                st: NDArray[np.float64]) -> NDArray[np.float64]:
-            f = np.array([fr.features(v[j:j + 1], q[j:j + 1], st[j:j + 1])[0] @ w_f[j]
+                st: NDArray[np.float64], ld: NDArray[np.float64]) -> NDArray[np.float64]:
+            f = np.array([fr.features(v[j:j + 1], q[j:j + 1], st[j:j + 1], ld[j:j + 1])[0] @ w_f[j]
                           for j, fr in enumerate(fit.friction)])
             return np.asarray(pin.aba(pm, pd, q[inv], v[inv], (tau - f)[inv]))[arm.order]
     stop = min(start + n_samples, log.n_samples)
@@ -86,6 +91,18 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
                    for j, fr in enumerate(fit.friction)])
     q = log.q[start].copy()
     v = log.v[start].copy()
+    # a load-dependent friction's load: the nominal rigid-body torque at the state and the last
+    # step's acceleration (the logged one at the start), so the step stays explicit in q''
+    has_load = any(fr.load for fr in fit.friction)
+    acc = log.a[start].copy()
+
+    def load_now() -> NDArray[np.float64]:
+        if not has_load:
+            return np.zeros(nj)
+        t_nom = _regressors(model, log, q[None, :], v[None, :], acc[None, :]).tau_nominal
+        assert t_nom is not None
+        return np.asarray(t_nom[0])
+
     dt = float(log.t[1] - log.t[0]) / substeps
     eye = np.eye(nj)
     out = np.empty((stop - start, nj))
@@ -95,7 +112,7 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
             frac = s / substeps
             tau = log.tau[k] if k + 1 >= stop else (1 - frac) * log.tau[k] + frac * log.tau[k + 1]
             if aba is not None:
-                acc = aba(q, v, tau, st)
+                acc = aba(q, v, tau, st, load_now())
                 v = v + dt * acc
                 q = q + dt * v
                 st = np.array([fr.advance(st[j], dt * v[j]) for j, fr in enumerate(fit.friction)])
@@ -103,7 +120,8 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
             Q = np.repeat(q[None, :], nj + 1, axis=0)
             V = np.repeat(v[None, :], nj + 1, axis=0)
             A = np.vstack([np.zeros(nj), eye])
-            T = _torque(model, kind, log, Q, V, A, np.repeat(st[None, :], nj + 1, axis=0))
+            T = _torque(model, kind, log, Q, V, A, np.repeat(st[None, :], nj + 1, axis=0),
+                        np.repeat(load_now()[None, :], nj + 1, axis=0))
             M = (T[1:] - T[0]).T
             try:
                 acc = np.linalg.solve(M, tau - T[0])

@@ -19,6 +19,7 @@
                                         # the linear viscous + Coulomb + offset baseline (both fitted)
     n_harmonics = [2, 3, 5, 8]          # candidates: chosen by cross-validation on the runs
     presliding = [0, 3e-4, 1e-3, 3e-3]  # Dahl pre-sliding distance, rad (0: none); CV candidates
+    load = [false, true]                # a load-dependent Coulomb term; CV candidates
     [[run]]
     file = "ur-20_02_12-40sec_12harm.csv"
     [[run]]
@@ -88,6 +89,8 @@ class FrictionTable(Table):
     presliding: Annotated[float | list[float], Field(
         description="a pre-sliding distance >= 0 in rad (0: no pre-sliding state) or a list of candidates")] = \
         [0.0, 3e-4, 1e-3, 3e-3]
+    load: Annotated[bool | list[bool], Field(
+        description="true or false (a load-dependent Coulomb term), or a list of candidates")] = [False, True]
     folds: Annotated[int, Field(description="an int in [2, 20]", ge=2, le=20)] = 4
     shape: Annotated[str | None, Field(description="a shape spec such as 'physical,bias' "
                                        "(fsnn_toolbox.model.shape.ShapeSpec.parse)")] = None
@@ -193,6 +196,7 @@ class FrictionSpec:
     folds: int = 4
     shape: str | None = None
     presliding: tuple[float, ...] = (0.0, 3e-4, 1e-3, 3e-3)
+    load: tuple[bool, ...] = (False, True)
 
 
 @dataclass(frozen=True)
@@ -329,6 +333,9 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
     if not ps or not all(math.isfinite(x) and 0 <= x <= 1 for x in ps):
         raise ConfigError(f"{src}: friction.presliding must be a distance in [0, 1] rad or a non-empty list "
                           f"of them, got {fr.presliding!r}")
+    ld = tuple(bool(x) for x in fr.load) if isinstance(fr.load, list) else (bool(fr.load),)
+    if not ld:
+        raise ConfigError(f"{src}: friction.load must be true, false or a non-empty list of them")
     if fr.shape is not None:
         from ..model.shape import ShapeSpec
 
@@ -339,7 +346,7 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
     friction = FrictionSpec(n_harmonics=nh, ridge=rg, jump=fr.jump,
                             stribeck_velocity=fr.stribeck_velocity, stick_velocity=fr.stick_velocity,
                             position_harmonics=fr.position_harmonics, folds=fr.folds, shape=fr.shape,
-                            presliding=ps)
+                            presliding=ps, load=ld)
     ft = doc.fit or FitTable.model_validate({})
     runs = []
     for i, rt in enumerate(doc.run):
