@@ -612,7 +612,7 @@ def test_presliding_state_is_the_dahl_model() -> None:
     assert c == pytest.approx(s[-1], rel=1e-12)
 
 
-def _write_paused_run(path: Path, seed: int, *, memory: bool, n: int = 2500) -> None:
+def _write_paused_run(path: Path, seed: int, *, memory: bool, n: int = 2500, load: float = 0.0) -> None:
     """A log whose joints stop and hold for a while between motions (a 2-link arm); friction
     b v + c plus either a Dahl state F_d s(q) (x0 = 2 mrad: the joint holds its last friction at
     rest) or a memoryless Coulomb step F_d sgn(v) beyond 0.01 rad/s (no friction at rest)."""
@@ -634,9 +634,11 @@ def _write_paused_run(path: Path, seed: int, *, memory: bool, n: int = 2500) -> 
     tau = np.array([pin.rnea(model, data, q[k], v[k], a[k]) for k in range(n)]) + a * np.array(ARMATURE)
     from fsnn_toolbox.robot.friction import presliding_state
 
+    rigid = tau.copy()
     for j, (b, fc, c) in enumerate(LINEAR):
         vs = np.where(np.abs(v[:, j]) < 0.01, 0.0, v[:, j])
-        tau[:, j] += b * v[:, j] + c + fc * (presliding_state(q[:, j], 2e-3) if memory else np.sign(vs))
+        step = presliding_state(q[:, j], 2e-3) if memory else np.sign(vs)
+        tau[:, j] += b * v[:, j] + c + (fc + load * np.abs(rigid[:, j])) * step
     cur = tau / np.array(GAINS) + rng.normal(0, 0.01, tau.shape)
     t = dt * np.arange(n)
     rows = np.column_stack([t + 100.0, q, v, cur])
@@ -656,8 +658,24 @@ def test_presliding_chosen_by_cv_only_when_the_joint_holds_its_friction(tmp_path
     model = fit_robot(spec)
     fs = model.fits["fsnn"]
     f = model.predict(model.read_log(tmp_path / "p2.csv")).figures()
+    assert not fs.load
     if memory:
         assert fs.presliding == 2e-3
         assert all(a < 0.5 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
     else:
         assert fs.presliding == 0.0
+
+
+def test_load_dependent_friction_chosen_by_cv(tmp_path: Path) -> None:
+    """Coulomb friction growing by 15 % of the transmitted rigid-body torque: CV picks the
+    load-dependent term (on the data above, without it, it does not) and the FSNN predicts an
+    unseen run more than 15 % better than the linear baseline on both joints."""
+    for i in range(3):
+        _write_paused_run(tmp_path / f"l{i}.csv", 50 + i, memory=False, load=0.15)
+    spec = load_robot_spec(_spec(tmp_path, [("l0.csv", 0.0), ("l1.csv", 0.0)],
+                                 extra="[friction]\nn_harmonics = [3]\nridge = [1e-6]\npresliding = 0\n"
+                                       "load = [false, true]\nstick_velocity = 0.01"))
+    model = fit_robot(spec)
+    assert model.fits["fsnn"].load
+    f = model.predict(model.read_log(tmp_path / "l2.csv")).figures()
+    assert all(a < 0.85 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
