@@ -679,3 +679,28 @@ def test_load_dependent_friction_chosen_by_cv(tmp_path: Path) -> None:
     assert model.fits["fsnn"].load
     f = model.predict(model.read_log(tmp_path / "l2.csv")).figures()
     assert all(a < 0.85 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
+
+
+def test_simulation_carries_the_presliding_state(tmp_path: Path) -> None:
+    """An arm whose joints hold their last friction at rest, fitted with the pre-sliding state
+    and the load term: a window that starts while both joints hold tracks the log; the same
+    model with its state restarted at 0 (what a memoryless simulation does) drifts further."""
+    from fsnn_toolbox.robot.simulate import simulate_window
+
+    for i in range(3):
+        _write_paused_run(tmp_path / f"p{i}.csv", 60 + i, memory=True)
+    spec = load_robot_spec(_spec(tmp_path, [("p0.csv", 0.0), ("p1.csv", 0.0)],
+                                 extra="[friction]\nn_harmonics = [3]\nridge = [1e-6]\npresliding = 2e-3\n"
+                                       "load = true\nstick_velocity = 0.01"))
+    model = fit_robot(spec)
+    log = model.read_log(tmp_path / "p2.csv")
+    still = np.flatnonzero(np.all(np.abs(log.v) < 1e-3, axis=1))
+    start = int(still[len(still) // 2])
+    good = simulate_window(model, log, start, 80, kind="fsnn", substeps=5)
+    assert max(good["rms_rad"]) < 1e-2
+    import dataclasses
+
+    fresh = dataclasses.replace(log, q=log.q[start:], v=log.v[start:], a=log.a[start:], t=log.t[start:],
+                                tau=log.tau[start:], tau_filtered=log.tau_filtered[start:])
+    reset = simulate_window(model, fresh, 0, 80, kind="fsnn", substeps=5)
+    assert max(reset["rms_rad"]) > 2 * max(good["rms_rad"])
