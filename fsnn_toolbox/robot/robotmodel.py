@@ -341,15 +341,10 @@ def load_robot_model(path: str | os.PathLike[str]) -> RobotModel:
     ModelFileError
         Not JSON, not a robot model, an unknown schema version, or malformed.
     """
-    from .._inputs import CONFIG_MAX_BYTES, regular_input
+    from .spec import read_text_input
 
     p = Path(path)
-    try:
-        text = regular_input(p, max_bytes=CONFIG_MAX_BYTES).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ModelFileError(f"{p}: no such model file") from None
-    except UnicodeDecodeError:
-        raise ModelFileError(f"{p}: not a UTF-8 text file") from None
+    text = read_text_input(p, "model file", ModelFileError)
     try:
         d = json.loads(text)
     except json.JSONDecodeError as exc:

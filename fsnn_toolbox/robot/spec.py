@@ -367,6 +367,29 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
                      payload=ft.payload)
 
 
+def read_text_input(p: Path, what: str, error: type[Exception]) -> str:
+    """The UTF-8 text of a small input file (a spec or a model file), capped in size.
+
+    Parameters
+    ----------
+    p : Path
+    what : str
+        What the file is, for the message (``"robot spec"``, ``"model file"``).
+    error : type of Exception
+        Raised, with one line naming the file, when it is missing or not UTF-8 text.
+
+    Returns
+    -------
+    str
+    """
+    try:
+        return regular_input(p, max_bytes=CONFIG_MAX_BYTES).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{p}: no such {what}") from None
+    except UnicodeDecodeError:
+        raise error(f"{p}: not a UTF-8 text file") from None
+
+
 def load_robot_spec(path: str | os.PathLike[str]) -> RobotSpec:
     """Read a robot spec TOML file.
 
@@ -384,12 +407,7 @@ def load_robot_spec(path: str | os.PathLike[str]) -> RobotSpec:
         A missing file, a TOML syntax error or a bad key (naming the file and key).
     """
     p = Path(path)
-    try:
-        text = regular_input(p, max_bytes=CONFIG_MAX_BYTES).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: no such robot spec") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file") from None
+    text = read_text_input(p, "robot spec", ConfigError)
     try:
         d = loads_toml(text)
     except tomllib.TOMLDecodeError as exc:
