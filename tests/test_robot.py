@@ -391,6 +391,8 @@ max_simulation_rms = 0.05
     assert res["verdict"] == "PASS" and {c["joint"] for c in res["checks"]} == {"j1", "j2"}
     html = (tmp_path / "o" / "two_robot.html").read_text()
     assert "Friction of each joint" in html and "Base parameters" in html and "verdict pass" in html.lower()
+    # the drift window spans the recipe's 0.5 s (the default simulation_window): 51 samples at 100 Hz
+    assert "RMS over 51 samples (0.5 s)" in html
     (tmp_path / "r.toml").write_text(text.replace("LIMIT", "0.01"))
     rc, out, err = _cli(capsys, "report", str(tmp_path / "r.toml"), "--out", str(tmp_path / "o"),
                         "--format", "html")

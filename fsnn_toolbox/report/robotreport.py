@@ -153,7 +153,8 @@ def _checks(model: Any, preds: list[Any], logs_fit: list[Any], ck: _Checks) -> l
         rows.append(RobotCheckRow(jn, "dissipative friction", worst, 0.0, ">=", "N m",
                                   "min over the fitted velocities of f(v) sign(v) outside the stick band"))
     p0 = preds[0]
-    n = max(2, int(round(ck.simulation_window * p0.log.fs)))
+    # round(window fs) + 1 samples span the window (simulate_windows' rule): was one sample short
+    n = max(2, int(round(ck.simulation_window * p0.log.fs)) + 1)
     start = p0.log.n_samples // 3
     try:
         sim = simulate_window(model, p0.log, start, n, kind="fsnn", substeps=5)
@@ -163,7 +164,8 @@ def _checks(model: Any, preds: list[Any], logs_fit: list[Any], ck: _Checks) -> l
         rms, why = [math.nan] * len(names), f" ({exc})"
     for j, jn in enumerate(names):
         rows.append(RobotCheckRow(jn, "simulated position drift", float(rms[j]), ck.max_simulation_rms, "<=", "rad",
-                                  f"{p0.log.label}: RMS over {n} samples from sample {start}, driven by the "
+                                  f"{p0.log.label}: RMS over {n} samples ({(n - 1) / p0.log.fs:.3g} s) from "
+                                  f"sample {start}, driven by the "
                                   f"logged torque{why}"))
     return rows
 
