@@ -100,7 +100,7 @@ def main() -> None:
     t_fit = time.perf_counter() - t0
     fs, lin = model.fits["fsnn"], model.fits["linear"]
     out: dict = {"fit_runs": [r.label for r in spec.runs], "n_base": model.n_base,
-                 "n_harmonics": fs.n_harmonics, "presliding": fs.presliding, "ridge": fs.ridge,
+                 "n_harmonics": fs.n_harmonics, "presliding": list(fs.presliding), "load": fs.load, "ridge": fs.ridge,
                  "baseline_ridge": lin.ridge, "fit_seconds": t_fit, "joints": list(model.joint_names),
                  "validation": []}
     pooled: dict = {"fsnn": [], "linear": [], "tau": []}
@@ -126,7 +126,8 @@ def main() -> None:
         print(json.dumps(out))
         return
     print(f"UR10e: fit on {', '.join(out['fit_runs'])} ({t_fit:.1f} s); {model.n_base} base parameters; "
-          f"FSNN {fs.n_harmonics} harmonics, pre-sliding {1e3 * fs.presliding:g} mrad, ridge {fs.ridge:g}; "
+          f"FSNN {fs.n_harmonics} harmonics, pre-sliding {[1e3 * x for x in fs.presliding]} mrad, "
+          f"load term {fs.load}, ridge {fs.ridge:g}; "
           f"baseline ridge {lin.ridge:g} (CV on the fit runs)")
     print("CV (mean relative error on held-out blocks of the fit runs, %): FSNN best "
           f"{min(r['score'] for r in fs.cv):.2f}, linear best {min(r['score'] for r in lin.cv):.2f}")

@@ -607,11 +607,12 @@ def test_presliding_state_is_the_dahl_model() -> None:
     assert s_top == pytest.approx(1.0, abs=1e-12)
     back = presliding_state(np.concatenate([np.linspace(0, 0.05, 11), [0.05 - 1e-3]]), x0)[-1]
     assert back == pytest.approx(-1 + 2 * math.exp(-1.0), rel=1e-9)
-    fr = JointFriction("fsnn", 0.0, None, 0, True, x0)
-    c = 0.0
+    fr = JointFriction("fsnn", 0.0, None, 0, True, (x0, 3 * x0))
+    c = np.zeros(2)
     for dq in np.diff(q):
         c = fr.advance(c, float(dq))
-    assert c == pytest.approx(s[-1], rel=1e-12)
+    np.testing.assert_allclose(c, [s[-1], presliding_state(q, 3 * x0)[-1]], rtol=1e-12)
+    np.testing.assert_allclose(fr.initial_state(q), c, rtol=1e-12)
 
 
 def _write_paused_run(path: Path, seed: int, *, memory: bool, n: int = 2500, load: float = 0.0) -> None:
@@ -662,10 +663,10 @@ def test_presliding_chosen_by_cv_only_when_the_joint_holds_its_friction(tmp_path
     f = model.predict(model.read_log(tmp_path / "p2.csv")).figures()
     assert not fs.load
     if memory:
-        assert fs.presliding == 2e-3
+        assert fs.presliding == (2e-3,)
         assert all(a < 0.5 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
     else:
-        assert fs.presliding == 0.0
+        assert fs.presliding == ()
 
 
 def test_load_dependent_friction_chosen_by_cv(tmp_path: Path) -> None:

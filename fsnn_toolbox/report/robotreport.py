@@ -308,7 +308,10 @@ def build_robot_report(recipe: str | os.PathLike[str], doc: dict[str, Any], *, o
     fs = model.fits["fsnn"]
     protocol = (f"Fit on {', '.join(r.label for r in spec.runs)}: {model.n_base} base parameters (pivoted QR on the "
                 f"rigid-body regressor of {spec.urdf.name} with rotor inertias), each joint's friction in the same "
-                f"weighted least squares; FSNN harmonics {fs.n_harmonics} and ridge {fs.ridge:g} chosen by "
+                f"weighted least squares; FSNN harmonics {fs.n_harmonics}, pre-sliding distance "
+                f"{', '.join(f'{x:g}' for x in fs.presliding) + ' rad' if fs.presliding else 'none'}, "
+                f"load-dependent term "
+                f"{'yes' if fs.load else 'no'} and ridge {fs.ridge:g} chosen by "
                 f"{spec.friction.folds}-fold blocked cross-validation on the fit runs only"
                 + (f", shape '{spec.friction.shape}'" if spec.friction.shape else "")
                 + ". The validation runs are scored once. Figures: 100 ||tau_hat - tau|| / ||tau|| per joint "
@@ -317,7 +320,9 @@ def build_robot_report(recipe: str | os.PathLike[str], doc: dict[str, Any], *, o
         version=__version__, name=name, title=title, passed=all(r.passed for r in rows), rows=rows,
         lead=f"{nj} joints; FSNN friction per joint beside the linear viscous + Coulomb + offset IDIM baseline.",
         protocol=protocol, run_head=run_head, run_rows=run_rows, friction_fig=friction_fig,
-        friction_note=f"Stick band: |v| < {spec.friction.stick_velocity:g} rad/s gives no friction term.",
+        friction_note=(f"Stick band: |v| < {spec.friction.stick_velocity:g} rad/s gives no velocity term"
+                       + (" (the pre-sliding state holds the friction a joint had when it stopped; the curves "
+                          "show the steady sliding friction)." if fs.presliding else ".")),
         friction_rows=friction_rows, prediction_figs=pred_figs,
         base_note="Each base parameter is the standard parameter named plus the grouped ones it absorbs "
                   "(definition); standard deviations of the weighted least squares.",

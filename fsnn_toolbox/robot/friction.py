@@ -15,7 +15,7 @@ a Coulomb step of 10 N m from sample to sample.
   optionally plus ``cos/sin(k q)`` of the joint angle (cogging, gear ripple), and optionally
   a pre-sliding memory state (below).
 
-Pre-sliding memory (``presliding = x0`` rad, ``fsnn`` only): the Dahl model of friction
+Pre-sliding memory (``presliding = (x0, ...)`` rad, ``fsnn`` only): the Dahl model of friction
 (P. R. Dahl, "A solid friction model", Aerospace Corp. TOR-0158, 1968; the rate-independent
 limit of LuGre), ``ds/dq = (1 - s sgn(dq)) / x0`` with ``s`` in [-1, 1], integrated exactly
 sample by sample along the logged joint angle, ``s_k = sgn(dq) + (s_{k-1} - sgn(dq))
@@ -24,11 +24,14 @@ exp(-|dq| / x0)``.  The feature ``s`` gets its own weight ``F_d`` (N m).  While 
 smoothly: motion onset and reversal); at rest ``s`` keeps its last value, so the joint holds
 the friction it had when it stopped — which the stick band cannot (it sets the velocity
 terms to zero there).  A run starts at ``s = 0`` (the state before the log is not known).
-The steady sliding curve (:meth:`JointFriction.curve`, what the shape constraints and the C
-compensator see) takes ``s = sgn(v)``.
+Several distances make a generalized Maxwell-slip model (F. Al-Bender, V. Lampaert, J. Swevers,
+"The generalized Maxwell-slip model", IEEE TAC 50(11), 2005): parallel Dahl elements, each
+with its own state and weight, so the friction changes sign over more than one displacement
+scale.  The steady sliding curve (:meth:`JointFriction.curve`, what the shape constraints and
+the C compensator see) takes every ``s = sgn(v)``.
 
 Load-dependent friction (``load = True``, ``fsnn`` only): one more column ``|tau_load| s``
-(``|tau_load| sgn(v)`` without a pre-sliding state), a Coulomb friction that grows with the
+(``s`` the mean of the pre-sliding states, ``sgn(v)`` without one), a Coulomb friction that grows with the
 torque the joint transmits (the gear teeth's normal force; M. Hamon, M. Gautier, P. Garrec,
 "Dynamic identification of robots with a dry friction model depending on load and velocity",
 IROS 2010).  ``tau_load`` is the joint's rigid-body torque by the URDF's *nominal* inertias
@@ -39,6 +42,7 @@ solve stays one linear least squares.  It is left out of the steady curve (the c
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -54,19 +58,19 @@ class _CurveBasis:
     """An FSNN basis with the viscous column (and the pre-sliding state's steady value
     ``sgn(v)``) appended (the first neuron stays the bias)."""
 
-    def __init__(self, basis: FourierBasis, viscous: bool, presliding: bool = False) -> None:
+    def __init__(self, basis: FourierBasis, viscous: bool, n_presliding: int = 0) -> None:
         self.basis = basis
         self.viscous = viscous
-        self.presliding = presliding
+        self.n_presliding = n_presliding
         self.n_inputs = 1
         self.input_names = basis.input_names
         self.domain = basis.domain
-        self.n_neurons = basis.n_neurons + int(viscous) + int(presliding)
+        self.n_neurons = basis.n_neurons + int(viscous) + n_presliding
 
     def evaluate(self, X: NDArray[np.float64]) -> NDArray[np.float64]:
         P = self.basis.evaluate(X)
         x = np.asarray(X, dtype=np.float64).reshape(-1, 1)
-        cols = [P, *([x] if self.viscous else []), *([np.sign(x)] if self.presliding else [])]
+        cols = [P, *([x] if self.viscous else []), *([np.sign(x)] * self.n_presliding)]
         return np.concatenate(cols, axis=1) if len(cols) > 1 else P
 
 
@@ -123,8 +127,8 @@ class JointFriction:
         or without a friction shape: shape constraints act on the whole velocity curve,
         FSNN neurons and viscous column together (:meth:`curve_basis`).  ``False`` is read
         from model files that have no viscous column.
-    presliding : float
-        Pre-sliding distance ``x0`` (rad) of the Dahl memory state (``fsnn`` only); 0: none.
+    presliding : tuple of float
+        Pre-sliding distances ``x0`` (rad), one Dahl element each (``fsnn`` only); empty: none.
     load : bool
         A load-dependent Coulomb column (``fsnn`` only; see the module docstring).
     """
@@ -134,14 +138,14 @@ class JointFriction:
     basis: FourierBasis | None = None
     position_harmonics: int = 0
     viscous: bool = True
-    presliding: float = 0.0
+    presliding: tuple[float, ...] = ()
     load: bool = False
 
     @classmethod
     def build(cls, kind: str, v: NDArray[np.float64], *, n_harmonics: int = 3, jump: str = "sign",
               stribeck_velocity: float = 0.05, stick_velocity: float = 0.01,
               position_harmonics: int = 0, name: str = "v", viscous: bool = True,
-              presliding: float = 0.0, load: bool = False) -> JointFriction:
+              presliding: Sequence[float] = (), load: bool = False) -> JointFriction:
         """Friction features for a joint whose fit velocities are ``v``."""
         if kind == "linear":
             return cls("linear", float(stick_velocity))
@@ -155,8 +159,8 @@ class JointFriction:
         # domain keeps its columns (all but the bias zero there, so its weights stay at the ridge's 0)
         dom = None if np.ptp(vv) > 0 else [(-1.0, 1.0)]
         basis = FourierBasis.from_data(vv[:, None], n_harmonics, input_names=[name], domain=dom, **kw)
-        return cls("fsnn", float(stick_velocity), basis, int(position_harmonics), bool(viscous), float(presliding),
-                   bool(load))
+        return cls("fsnn", float(stick_velocity), basis, int(position_harmonics), bool(viscous),
+                   tuple(float(x) for x in presliding), bool(load))
 
     def _dead(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.where(np.abs(v) < self.stick_velocity, 0.0, v)
@@ -167,7 +171,7 @@ class JointFriction:
         if self.kind == "linear":
             return 3
         assert self.basis is not None
-        return (self.basis.n_neurons + int(self.viscous) + int(self.presliding > 0) + int(self.load)
+        return (self.basis.n_neurons + int(self.viscous) + len(self.presliding) + int(self.load)
                 + 2 * self.position_harmonics)
 
     def names(self) -> list[str]:
@@ -176,8 +180,8 @@ class JointFriction:
             return ["viscous", "coulomb", "offset"]
         assert self.basis is not None
         pos = [f"{f}({k} q)" for k in range(1, self.position_harmonics + 1) for f in ("cos", "sin")]
-        pre = [f"presliding(x0={self.presliding:g})"] if self.presliding > 0 else []
-        ld = ["load*presliding" if self.presliding > 0 else "load*sign"] if self.load else []
+        pre = [f"presliding(x0={x:g})" for x in self.presliding]
+        ld = ["load*presliding" if self.presliding else "load*sign"] if self.load else []
         return [*self.basis.feature_names(), *(["viscous"] if self.viscous else []), *pre, *ld, *pos]
 
     def features(self, v: NDArray[np.float64], q: NDArray[np.float64] | None = None,
@@ -185,8 +189,8 @@ class JointFriction:
                  load_torque: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """Feature matrix, shape ``(n, n_features)``, for velocity ``v`` (rad/s) and angle ``q``.
 
-        With a pre-sliding state, ``q`` is a time series (the state integrates along it from
-        0) unless ``state`` gives the state of each sample (a simulation carries its own).
+        With pre-sliding states, ``q`` is a time series (each state integrates along it from
+        0) unless ``state``, shape ``(n, len(presliding))``, gives them (a simulation's).
         With ``load``, ``load_torque`` (N m, per sample) is the joint's nominal rigid-body torque."""
         vv = self._dead(np.asarray(v, dtype=np.float64))
         if self.kind == "linear":
@@ -195,14 +199,14 @@ class JointFriction:
         cols = [self.basis.evaluate(vv[:, None])]
         if self.viscous:
             cols.append(vv[:, None])
-        if self.presliding > 0:
-            s = (presliding_state(np.asarray(q, dtype=np.float64), self.presliding) if state is None
-                 else np.asarray(state, dtype=np.float64))
-            cols.append(s.reshape(-1, 1))
+        if self.presliding:
+            S = (np.column_stack([presliding_state(np.asarray(q, dtype=np.float64), x) for x in self.presliding])
+                 if state is None else np.asarray(state, dtype=np.float64).reshape(vv.size, len(self.presliding)))
+            cols.append(S)
         if self.load:
             if load_torque is None:
                 raise ValueError("a load-dependent friction needs the joint's load torque")
-            sl = cols[-1][:, 0] if self.presliding > 0 else np.sign(vv)
+            sl = cols[-1].mean(axis=1) if self.presliding else np.sign(vv)
             cols.append((np.abs(np.asarray(load_torque, dtype=np.float64)) * sl).reshape(-1, 1))
         if self.position_harmonics:
             qq = np.asarray(q, dtype=np.float64)
@@ -211,20 +215,25 @@ class JointFriction:
             cols.append(np.stack([np.cos(ang), np.sin(ang)], axis=2).reshape(qq.size, -1))
         return np.concatenate(cols, axis=1)
 
-    def advance(self, s: float, dq: float) -> float:
-        """The pre-sliding state after a displacement ``dq`` (rad) from state ``s`` (the
-        recursion of :func:`presliding_state`; ``s`` itself without a pre-sliding state)."""
-        if self.presliding <= 0 or dq == 0:
-            return float(s)
+    def advance(self, s: NDArray[np.float64], dq: float) -> NDArray[np.float64]:
+        """The pre-sliding states (one per element) after a displacement ``dq`` (rad) from
+        ``s`` (the recursion of :func:`presliding_state`)."""
+        s = np.asarray(s, dtype=np.float64)
+        if not self.presliding or dq == 0:
+            return s
         sg = math.copysign(1.0, dq)
-        return sg + (float(s) - sg) * math.exp(-abs(dq) / self.presliding)
+        return np.asarray(sg + (s - sg) * np.exp(-abs(dq) / np.asarray(self.presliding)))
+
+    def initial_state(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The pre-sliding states after the joint-angle series ``q`` (from 0), shape ``(len(presliding),)``."""
+        return np.array([presliding_state(np.asarray(q, dtype=np.float64), x)[-1] for x in self.presliding])
 
     def curve_basis(self) -> _CurveBasis:
         """The velocity part of the features as a one-input "basis" (the FSNN neurons, then the
         viscous column): what :func:`fsnn_toolbox.model.shape.shape_constraints` needs to
         constrain the whole velocity curve, viscous term included."""
         assert self.basis is not None
-        return _CurveBasis(self.basis, self.viscous, self.presliding > 0)
+        return _CurveBasis(self.basis, self.viscous, len(self.presliding))
 
     def curve(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
         """Steady sliding friction torque (N m) at velocities ``v`` with weights ``w``
@@ -238,7 +247,7 @@ class JointFriction:
         return {"kind": self.kind, "stick_velocity": self.stick_velocity,
                 "basis": None if self.basis is None else self.basis.to_dict(),
                 "position_harmonics": self.position_harmonics, "viscous": self.viscous,
-                "presliding": self.presliding, "load": self.load}
+                "presliding": list(self.presliding), "load": self.load}
 
     @classmethod
     def from_dict(cls, d: dict[str, Any]) -> JointFriction:
@@ -247,8 +256,9 @@ class JointFriction:
         sv = float(d["stick_velocity"])
         if not (math.isfinite(sv) and sv >= 0):
             raise ValueError("stick_velocity must be >= 0")
-        x0 = float(d.get("presliding", 0.0))
-        if not (math.isfinite(x0) and x0 >= 0):
-            raise ValueError("presliding must be >= 0")
+        raw = d.get("presliding", ())
+        x0 = tuple(float(x) for x in (raw if isinstance(raw, list | tuple) else [raw]) if float(x) != 0)
+        if not all(math.isfinite(x) and x > 0 for x in x0):
+            raise ValueError("presliding distances must be > 0")
         return cls(str(d["kind"]), sv, None if b is None else FourierBasis.from_dict(b),
                    int(d.get("position_harmonics", 0)), bool(d.get("viscous", True)), x0, bool(d.get("load", False)))

@@ -147,7 +147,7 @@ class RunRegressors:
 
 
 def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[JointFriction],
-                  payloads: Sequence[float] = (), states: NDArray[np.float64] | None = None,
+                  payloads: Sequence[float] = (), states: Sequence[NDArray[np.float64]] | None = None,
                   loads: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """The IDIM design matrix of one run: base columns, each joint's friction block, then
     the first moment ``m c`` (3 columns) of each identified payload.
@@ -163,9 +163,9 @@ def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[Jo
     payloads : sequence of float
         Masses (kg) of the payloads whose first moment is identified; a block is zero on
         runs with another payload.
-    states : ndarray, optional
-        ``(n, nj)`` pre-sliding states to use (a simulation's); default: each joint's state
-        integrated along the run's joint angle from 0.
+    states : sequence of ndarray, optional
+        Per joint, ``(n, len(presliding))`` pre-sliding states to use (a simulation's);
+        default: each joint's states integrated along the run's joint angle from 0.
     loads : ndarray, optional
         ``(n, nj)`` load torques of a load-dependent friction (a simulation's); default: the
         run's nominal rigid-body torque (``rr.tau_nominal``).
@@ -180,7 +180,7 @@ def design_matrix(rr: RunRegressors, base: BaseParameters, friction: Sequence[Jo
     blocks = [rr.W[:, :, list(base.index)]]
     for j, fr in enumerate(friction):
         lt = loads if loads is not None else rr.tau_nominal
-        F = fr.features(log.v[:, j], log.q[:, j], None if states is None else states[:, j],
+        F = fr.features(log.v[:, j], log.q[:, j], None if states is None else states[j],
                         None if lt is None else lt[:, j])
         B = np.zeros((n, nj, F.shape[1]))
         B[:, j, :] = F
@@ -231,8 +231,8 @@ class FrictionFit:
     payload_masses : tuple of float
         Payloads (kg) whose first moment ``m c`` (kg m, flange frame, beyond the given centre)
         is identified: the last ``3 len(payload_masses)`` entries of ``theta``.
-    presliding : float
-        The chosen pre-sliding distance (rad) of every joint's Dahl state; 0: none.
+    presliding : tuple of float
+        The chosen pre-sliding distances (rad) of every joint's Dahl elements; empty: none.
     load : bool
         Whether the chosen friction has the load-dependent column.
     """
@@ -247,7 +247,7 @@ class FrictionFit:
     joint_sigma: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
     standard: NDArray[np.float64] | None = None
     payload_masses: tuple[float, ...] = ()
-    presliding: float = 0.0
+    presliding: tuple[float, ...] = ()
     load: bool = False
 
     def payload_moment(self, mass: float) -> NDArray[np.float64] | None:
@@ -353,7 +353,8 @@ def _stack(runs: Sequence[RunRegressors], base: BaseParameters, friction: Sequen
 
 
 def _make_friction(kind: str, runs: Sequence[RunRegressors], spec: FrictionSpec, nh: int | None,
-                   joint_names: Sequence[str], presliding: float = 0.0, load: bool = False) -> list[JointFriction]:
+                   joint_names: Sequence[str], presliding: Sequence[float] = (),
+                   load: bool = False) -> list[JointFriction]:
     """Each joint's friction features; an FSNN basis spans the fit runs' velocities (inputs
     only: every fold of the cross-validation uses the same basis)."""
     nj = runs[0].log.q.shape[1]
@@ -449,12 +450,13 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
         raise ParameterError(f"friction model must be 'fsnn' or 'linear', got {kind!r}")
     folds = _folds(runs, spec.folds)
     harmonics: tuple[int | None, ...] = spec.n_harmonics if kind == "fsnn" else (None,)
-    presl: tuple[float, ...] = tuple(sorted(set(spec.presliding))) if kind == "fsnn" else (0.0,)
+    presl: tuple[tuple[float, ...], ...] = (tuple(sorted(set(spec.presliding), key=lambda c: (len(c), c)))
+                                           if kind == "fsnn" else ((),))
     loads: tuple[bool, ...] = tuple(sorted(set(spec.load))) if kind == "fsnn" else (False,)
     many = len(spec.ridge) * len(harmonics) * len(presl) * len(loads) > 1
     table: list[dict[str, Any]] = []
-    best: tuple[float, int, float, bool, float] | None = None
-    chosen: tuple[int | None, float, list[JointFriction], _Grams, Any, float, bool] | None = None
+    best: tuple[float, int, int, tuple[float, ...], bool, float] | None = None
+    chosen: tuple[int | None, float, list[JointFriction], _Grams, Any, tuple[float, ...], bool] | None = None
     for nh, x0, ld in ((h, x, b) for h in harmonics for x in presl for b in loads):
         fr = _make_friction(kind, runs, spec, nh, joint_names, x0, ld)
         X, y, y_raw = _stack(runs, base, fr, filtered, payloads)
@@ -468,9 +470,9 @@ def fit_friction_model(kind: str, runs: Sequence[RunRegressors], base: BaseParam
                 th, _, _ = _wls(g_all - gh, rg, cons)
                 scores.append(float(np.nanmean(relative_error(X[m] @ th, y_raw[m]))))
             score = float(np.mean(scores)) if scores else math.nan
-            table.append({"n_harmonics": nh, "presliding": x0, "load": ld, "ridge": rg, "folds": scores,
+            table.append({"n_harmonics": nh, "presliding": list(x0), "load": ld, "ridge": rg, "folds": scores,
                           "score": score if scores else None})
-            key = (score if scores else 0.0, nh or 0, x0, ld, -rg)
+            key = (score if scores else 0.0, nh or 0, len(x0), x0, ld, -rg)
             if best is None or key < best:
                 best, chosen = key, (nh, rg, fr, g_all, cons, x0, ld)
     assert chosen is not None

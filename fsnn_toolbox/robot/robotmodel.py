@@ -35,7 +35,7 @@ from .idim import (
     relative_error,
 )
 from .logs import RobotLog, read_robot_log
-from .spec import FrictionSpec, LogLayout, RobotSpec
+from .spec import FrictionSpec, LogLayout, RobotSpec, presliding_candidates
 
 __all__ = ["RobotModel", "RobotPrediction", "fit_robot", "load_robot_model", "SCHEMA_VERSION", "MODEL_KINDS"]
 
@@ -255,11 +255,11 @@ class RobotModel:
                               "stick_velocity": self.friction_spec.stick_velocity,
                               "position_harmonics": self.friction_spec.position_harmonics,
                               "folds": self.friction_spec.folds, "shape": self.friction_spec.shape,
-                              "presliding": list(self.friction_spec.presliding),
+                              "presliding": [list(c) for c in self.friction_spec.presliding],
                               "load": list(self.friction_spec.load)},
             "models": {k: {"theta": f.theta.tolist(), "std": f.std.tolist(), "n_harmonics": f.n_harmonics,
                            "standard": None if f.standard is None else f.standard.tolist(),
-                           "payload_masses": list(f.payload_masses), "presliding": f.presliding,
+                           "payload_masses": list(f.payload_masses), "presliding": list(f.presliding),
                            "load": f.load,
                            "ridge": f.ridge, "cv": f.cv, "joint_sigma": f.joint_sigma.tolist(),
                            "friction": [fr.to_dict() for fr in f.friction]} for k, f in self.fits.items()},
@@ -301,7 +301,7 @@ class RobotModel:
                                  stribeck_velocity=fs["stribeck_velocity"], stick_velocity=fs["stick_velocity"],
                                  position_harmonics=fs["position_harmonics"], folds=fs["folds"],
                                  shape=fs.get("shape"),
-                                 presliding=tuple(float(x) for x in fs.get("presliding", [0.0])),
+                                 presliding=presliding_candidates(fs.get("presliding", [0.0])) or ((),),
                                  load=tuple(bool(x) for x in fs.get("load", [False])))
             fits = {}
             for k, m in d["models"].items():
@@ -318,7 +318,8 @@ class RobotModel:
                                       float(m["ridge"]), m.get("cv", []),
                                       np.asarray(m.get("joint_sigma", []), dtype=np.float64),
                                       None if std_p is None else np.asarray(std_p, dtype=np.float64), pm,
-                                      float(m.get("presliding", 0.0)), bool(m.get("load", False)))
+                                      (presliding_candidates([m.get("presliding", 0.0)]) or ((),))[0],
+                                      bool(m.get("load", False)))
             if set(fits) != set(MODEL_KINDS):
                 raise ModelFileError(f"{label}: models must be {list(MODEL_KINDS)}, got {sorted(fits)}")
             return cls(name=str(d["name"]), arm=arm, drive_gains=tuple(float(g) for g in d["drive_gains"]),

@@ -19,7 +19,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..errors import SimulationError
-from .friction import presliding_state
 from .idim import RunRegressors, design_matrix
 from .logs import RobotLog
 
@@ -35,7 +34,8 @@ def _regressors(model: Any, log: RobotLog, q: NDArray[np.float64], v: NDArray[np
 
 
 def _torque(model: Any, kind: str, log: RobotLog, q: NDArray[np.float64], v: NDArray[np.float64],
-            a: NDArray[np.float64], states: NDArray[np.float64], loads: NDArray[np.float64]) -> NDArray[np.float64]:
+            a: NDArray[np.float64], states: list[NDArray[np.float64]], loads: NDArray[np.float64]
+            ) -> NDArray[np.float64]:
     rr = _regressors(model, log, q, v, a)
     fit = model.fits[kind]
     X = design_matrix(rr, model.base, fit.friction, fit.payload_masses, states, loads)
@@ -81,14 +81,13 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
         w_f = fit.split(model.n_base)[1]
 
         def aba(q: NDArray[np.float64], v: NDArray[np.float64], tau: NDArray[np.float64],
-                st: NDArray[np.float64], ld: NDArray[np.float64]) -> NDArray[np.float64]:
-            f = np.array([fr.features(v[j:j + 1], q[j:j + 1], st[j:j + 1], ld[j:j + 1])[0] @ w_f[j]
+                st: list[NDArray[np.float64]], ld: NDArray[np.float64]) -> NDArray[np.float64]:
+            f = np.array([fr.features(v[j:j + 1], q[j:j + 1], st[j][None, :], ld[j:j + 1])[0] @ w_f[j]
                           for j, fr in enumerate(fit.friction)])
             return np.asarray(pin.aba(pm, pd, q[inv], v[inv], (tau - f)[inv]))[arm.order]
     stop = min(start + n_samples, log.n_samples)
     # each joint's pre-sliding state: the log's up to the window's start, then the simulation's
-    st = np.array([presliding_state(log.q[:start + 1, j], fr.presliding)[-1] if fr.presliding > 0 else 0.0
-                   for j, fr in enumerate(fit.friction)])
+    st = [fr.initial_state(log.q[:start + 1, j]) for j, fr in enumerate(fit.friction)]
     q = log.q[start].copy()
     v = log.v[start].copy()
     # a load-dependent friction's load: the nominal rigid-body torque at the state and the last
@@ -115,12 +114,12 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
                 acc = aba(q, v, tau, st, load_now())
                 v = v + dt * acc
                 q = q + dt * v
-                st = np.array([fr.advance(st[j], dt * v[j]) for j, fr in enumerate(fit.friction)])
+                st = [fr.advance(st[j], dt * v[j]) for j, fr in enumerate(fit.friction)]
                 continue
             Q = np.repeat(q[None, :], nj + 1, axis=0)
             V = np.repeat(v[None, :], nj + 1, axis=0)
             A = np.vstack([np.zeros(nj), eye])
-            T = _torque(model, kind, log, Q, V, A, np.repeat(st[None, :], nj + 1, axis=0),
+            T = _torque(model, kind, log, Q, V, A, [np.repeat(s[None, :], nj + 1, axis=0) for s in st],
                         np.repeat(load_now()[None, :], nj + 1, axis=0))
             M = (T[1:] - T[0]).T
             try:
@@ -132,7 +131,7 @@ def simulate_window(model: Any, log: RobotLog, start: int, n_samples: int, *, ki
                                       f"sample {k} (the base parameters are not a physical arm there)")
             v = v + dt * acc
             q = q + dt * v
-            st = np.array([fr.advance(st[j], dt * v[j]) for j, fr in enumerate(fit.friction)])
+            st = [fr.advance(st[j], dt * v[j]) for j, fr in enumerate(fit.friction)]
     ql = log.q[start:stop]
     return {"t": log.t[start:stop], "q": out, "q_log": ql,
             "rms_rad": np.sqrt(np.mean((out - ql) ** 2, axis=0)).tolist(),

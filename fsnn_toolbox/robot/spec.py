@@ -18,7 +18,8 @@
     [friction]                          # per joint: FSNN of the joint velocity + jump neuron, and
                                         # the linear viscous + Coulomb + offset baseline (both fitted)
     n_harmonics = [2, 3, 5, 8]          # candidates: chosen by cross-validation on the runs
-    presliding = [0, 3e-4, 1e-3, 3e-3]  # Dahl pre-sliding distance, rad (0: none); CV candidates
+    presliding = [0, 3e-4, 1e-3, 3e-3, [3e-4, 3e-3]]  # Dahl pre-sliding distances, rad (0: none;
+                                        # a list: Maxwell-slip elements); CV candidates
     load = [false, true]                # a load-dependent Coulomb term; CV candidates
     [[run]]
     file = "ur-20_02_12-40sec_12harm.csv"
@@ -86,9 +87,10 @@ class FrictionTable(Table):
     stribeck_velocity: Annotated[float, Field(description="a velocity > 0, rad/s", gt=0)] = 0.05
     stick_velocity: Annotated[float, Field(description="a velocity >= 0, rad/s", ge=0)] = 0.01
     position_harmonics: Annotated[int, Field(description="an int in [0, 30]", ge=0, le=30)] = 0
-    presliding: Annotated[float | list[float], Field(
-        description="a pre-sliding distance >= 0 in rad (0: no pre-sliding state) or a list of candidates")] = \
-        [0.0, 3e-4, 1e-3, 3e-3]
+    presliding: Annotated[float | list[float | list[float]], Field(
+        description="a pre-sliding distance >= 0 in rad (0: no pre-sliding state) or a list of candidates, "
+                    "each a distance or a list of distances (Maxwell-slip elements)")] = \
+        [0.0, 3e-4, 1e-3, 3e-3, [3e-4, 3e-3]]
     load: Annotated[bool | list[bool], Field(
         description="true or false (a load-dependent Coulomb term), or a list of candidates")] = [False, True]
     folds: Annotated[int, Field(description="an int in [2, 20]", ge=2, le=20)] = 4
@@ -195,7 +197,7 @@ class FrictionSpec:
     position_harmonics: int = 0
     folds: int = 4
     shape: str | None = None
-    presliding: tuple[float, ...] = (0.0, 3e-4, 1e-3, 3e-3)
+    presliding: tuple[tuple[float, ...], ...] = ((), (3e-4,), (1e-3,), (3e-3,), (3e-4, 3e-3))
     load: tuple[bool, ...] = (False, True)
 
 
@@ -329,10 +331,10 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
     if not rg or not all(math.isfinite(x) and x >= 0 for x in rg):
         raise ConfigError(f"{src}: friction.ridge must be a number >= 0 or a non-empty list of them, "
                           f"got {fr.ridge!r}")
-    ps = tuple(float(x) for x in fr.presliding) if isinstance(fr.presliding, list) else (float(fr.presliding),)
-    if not ps or not all(math.isfinite(x) and 0 <= x <= 1 for x in ps):
+    ps = presliding_candidates(fr.presliding)
+    if ps is None:
         raise ConfigError(f"{src}: friction.presliding must be a distance in [0, 1] rad or a non-empty list "
-                          f"of them, got {fr.presliding!r}")
+                          f"of candidates (each a distance or a list of distances), got {fr.presliding!r}")
     ld = tuple(bool(x) for x in fr.load) if isinstance(fr.load, list) else (bool(fr.load),)
     if not ld:
         raise ConfigError(f"{src}: friction.load must be true, false or a non-empty list of them")
@@ -365,6 +367,25 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
                      armature=r.armature, layout=layout, friction=friction, physical=ft.physical,
                      filter_torque=ft.filter_torque, runs=tuple(runs), source=src,
                      payload=ft.payload)
+
+
+def presliding_candidates(raw: Any) -> tuple[tuple[float, ...], ...] | None:
+    """Pre-sliding candidates from a spec value: each a tuple of distances (0 dropped: a
+    candidate ``0`` is no pre-sliding state); None when a distance is not in [0, 1] rad.
+
+    Examples
+    --------
+    >>> presliding_candidates([0, 1e-3, [3e-4, 3e-3]])
+    ((), (0.001,), (0.0003, 0.003))
+    """
+    cands = raw if isinstance(raw, list | tuple) else [raw]
+    out = []
+    for c in cands:
+        xs = [float(x) for x in (c if isinstance(c, list | tuple) else [c])]
+        if not all(math.isfinite(x) and 0 <= x <= 1 for x in xs):
+            return None
+        out.append(tuple(sorted(x for x in xs if x > 0)))
+    return tuple(out) if out else None
 
 
 def read_text_input(p: Path, what: str, error: type[Exception]) -> str:
