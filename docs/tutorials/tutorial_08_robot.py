@@ -19,8 +19,10 @@ This needs Pinocchio: ``pip install 'fsnn_toolbox[robot]'``.
 # --------
 # The logs have no header: the spec names 1-based column numbers, the drive gains (torque
 # per ampere) and the flange frame a payload hangs on.  To keep this page fast we fix the
-# harmonics and the ridge here; ``datasets/ur10e/ur10e.toml`` lets cross-validation on the
-# fit runs choose them (``fsnn robot fit``).
+# harmonics, the ridge, the pre-sliding elements (two Dahl states, 0.3 and 3 mrad: a
+# Maxwell-slip pair that holds a joint's friction when it stops) and the load-dependent
+# Coulomb term here; ``datasets/ur10e/ur10e.toml`` lets cross-validation on the fit runs
+# choose them (``fsnn robot fit``: on those runs it picks this pair and the load term).
 import tomllib
 from pathlib import Path
 
@@ -32,7 +34,7 @@ from fsnn_toolbox.robot import fit_robot, robot_spec_from_dict
 ROOT = next(p for p in [Path.cwd(), *Path.cwd().parents] if (p / "datasets" / "ur10e").is_dir())
 DATA = ROOT / "datasets" / "ur10e"
 doc = tomllib.loads((DATA / "ur10e.toml").read_text())
-doc["friction"].update(n_harmonics=3, ridge=1e-4)
+doc["friction"].update(n_harmonics=3, ridge=1e-4, presliding=[[3e-4, 3e-3]], load=True)
 print({k: doc[k] for k in ("robot", "log")})
 spec = robot_spec_from_dict(doc, source=DATA / "ur10e.toml")
 
@@ -75,10 +77,12 @@ plt.show()
 # %%
 # What this shows
 # ---------------
-# With the same rigid-body part, stick band and weighting, the per-joint FSNN friction and
-# the linear friction predict these runs about equally well: the UR10e's sliding friction is
-# close to viscous + Coulomb, and what is left on the wrist joints sits at rest and at motion
-# onset, where friction is set-valued and no function of the velocity can follow it.  The
+# With the same rigid-body part, stick band and weighting, the FSNN with its pre-sliding
+# memory predicts the 7-harmonic run about 15 % better than the linear friction of the
+# classic IDIM, on every joint (``benchmarks/RESULTS.md``: the full cross-validated fit).  What
+# the linear model misses sits at rest and at motion onset: a joint that stops keeps the
+# friction it had, which a function of the velocity alone cannot give.  On the loaded run the
+# wrists' error is mostly the payload's unknown centre of mass (rigid body, not friction).  The
 # same commands from a shell::
 #
 #     fsnn robot fit datasets/ur10e/ur10e.toml -o ur10e.json
