@@ -648,19 +648,26 @@ def _write_paused_run(path: Path, seed: int, *, memory: bool, n: int = 2500, loa
     path.write_text("\n".join(",".join(f"{x:.7f}" for x in r) for r in rows) + "\n")
 
 
+def _fit_paused(tmp_path: Path, seed: int, friction: str, **kw: object) -> tuple[object, object]:
+    """Three paused runs (seeds ``seed``..``seed + 2``): fit on the first two with the
+    ``[friction]`` lines given (3 harmonics, ridge 1e-6, stick band 0.01 rad/s beside them),
+    return the model and the third run's log."""
+    for i in range(3):
+        _write_paused_run(tmp_path / f"p{i}.csv", seed + i, **kw)  # type: ignore[arg-type]
+    spec = load_robot_spec(_spec(tmp_path, [("p0.csv", 0.0), ("p1.csv", 0.0)],
+                                 extra=f"[friction]\nn_harmonics = [3]\nridge = [1e-6]\nstick_velocity = 0.01\n{friction}"))
+    model = fit_robot(spec)
+    return model, model.read_log(tmp_path / "p2.csv")
+
+
 @pytest.mark.parametrize("memory", [True, False])
 def test_presliding_chosen_by_cv_only_when_the_joint_holds_its_friction(tmp_path: Path, memory: bool) -> None:
     """A joint that keeps its last friction at rest: CV picks the pre-sliding state and the FSNN
     predicts an unseen run far better than the linear baseline (whose stick band gives no
     friction at rest).  Memoryless friction (none at rest): CV says no (x0 = 0)."""
-    for i in range(3):
-        _write_paused_run(tmp_path / f"p{i}.csv", 40 + i, memory=memory)
-    spec = load_robot_spec(_spec(tmp_path, [("p0.csv", 0.0), ("p1.csv", 0.0)],
-                                 extra="[friction]\nn_harmonics = [3]\nridge = [1e-6]\npresliding = [0, 2e-3]\n"
-                                       "stick_velocity = 0.01"))
-    model = fit_robot(spec)
-    fs = model.fits["fsnn"]
-    f = model.predict(model.read_log(tmp_path / "p2.csv")).figures()
+    model, log = _fit_paused(tmp_path, 40, "presliding = [0, 2e-3]", memory=memory)
+    fs = model.fits["fsnn"]  # type: ignore[attr-defined]
+    f = model.predict(log).figures()  # type: ignore[attr-defined]
     assert not fs.load
     if memory:
         assert fs.presliding == (2e-3,)
@@ -673,14 +680,9 @@ def test_load_dependent_friction_chosen_by_cv(tmp_path: Path) -> None:
     """Coulomb friction growing by 15 % of the transmitted rigid-body torque: CV picks the
     load-dependent term (on the data above, without it, it does not) and the FSNN predicts an
     unseen run more than 15 % better than the linear baseline on both joints."""
-    for i in range(3):
-        _write_paused_run(tmp_path / f"l{i}.csv", 50 + i, memory=False, load=0.15)
-    spec = load_robot_spec(_spec(tmp_path, [("l0.csv", 0.0), ("l1.csv", 0.0)],
-                                 extra="[friction]\nn_harmonics = [3]\nridge = [1e-6]\npresliding = 0\n"
-                                       "load = [false, true]\nstick_velocity = 0.01"))
-    model = fit_robot(spec)
-    assert model.fits["fsnn"].load
-    f = model.predict(model.read_log(tmp_path / "l2.csv")).figures()
+    model, log = _fit_paused(tmp_path, 50, "presliding = 0\nload = [false, true]", memory=False, load=0.15)
+    assert model.fits["fsnn"].load  # type: ignore[attr-defined]
+    f = model.predict(log).figures()  # type: ignore[attr-defined]
     assert all(a < 0.85 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
 
 
@@ -690,13 +692,7 @@ def test_simulation_carries_the_presliding_state(tmp_path: Path) -> None:
     model with its state restarted at 0 (what a memoryless simulation does) drifts further."""
     from fsnn_toolbox.robot.simulate import simulate_window
 
-    for i in range(3):
-        _write_paused_run(tmp_path / f"p{i}.csv", 60 + i, memory=True)
-    spec = load_robot_spec(_spec(tmp_path, [("p0.csv", 0.0), ("p1.csv", 0.0)],
-                                 extra="[friction]\nn_harmonics = [3]\nridge = [1e-6]\npresliding = 2e-3\n"
-                                       "load = true\nstick_velocity = 0.01"))
-    model = fit_robot(spec)
-    log = model.read_log(tmp_path / "p2.csv")
+    model, log = _fit_paused(tmp_path, 60, "presliding = 2e-3\nload = true", memory=True)
     still = np.flatnonzero(np.all(np.abs(log.v) < 1e-3, axis=1))
     start = int(still[len(still) // 2])
     good = simulate_window(model, log, start, 80, kind="fsnn", substeps=5)
