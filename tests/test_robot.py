@@ -159,7 +159,8 @@ def test_fsnn_beats_linear_on_stribeck_friction(tmp_path: Path) -> None:
     for i, s in enumerate((11, 12, 13)):
         _write_run(tmp_path / f"s{i}.csv", s, kind="stribeck")
     spec = load_robot_spec(_spec(tmp_path, [("s0.csv", 0.0), ("s1.csv", 0.0)],
-                                 extra="[friction]\nn_harmonics = [3, 5, 8]\nstick_velocity = 0.0"))
+                                 extra="[friction]\nn_harmonics = [3, 5, 8]\nstick_velocity = 0.0\n"
+                                       "presliding = 0\nload = false"))
     model = fit_robot(spec)
     f = model.predict(model.read_log(tmp_path / "s2.csv")).figures()
     assert all(a < 0.7 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
@@ -347,7 +348,8 @@ def test_shaped_friction_holds_its_shape(tmp_path: Path) -> None:
     unconstrained fit of the same data (8 harmonics, breakaway friction) is not."""
     for i, s in enumerate((21, 22)):
         _write_run(tmp_path / f"h{i}.csv", s, kind="stribeck", n=1500)
-    base = "[friction]\nn_harmonics = 8\nridge = 1e-10\nstick_velocity = 0.0\n"
+    # a Dahl element among the candidates: the shape acts on the steady curve with it
+    base = "[friction]\nn_harmonics = 8\nridge = 1e-10\nstick_velocity = 0.0\npresliding = [0, 1e-3]\nload = false\n"
     free = fit_robot(load_robot_spec(_spec(tmp_path, [("h0.csv", 0.0), ("h1.csv", 0.0)], extra=base)))
     shaped = fit_robot(load_robot_spec(_spec(tmp_path, [("h0.csv", 0.0), ("h1.csv", 0.0)],
                                              extra=base + 'shape = "dissipative,monotone_from=0.2,bias"')))
