@@ -214,6 +214,8 @@ def test_cli_fit_and_compare_json(linear_arm: tuple[Path, object], tmp_path: Pat
     assert rc == 0, err
     fit = json.loads(out)
     assert fit["joints"] == ["j1", "j2"] and all("std" in b for b in fit["base_parameters"])
+    # the CV's choices among the default pre-sliding / load candidates are reported
+    assert isinstance(fit["presliding"], list) and isinstance(fit["load"], bool)
     rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--json",
                         "-o", str(tmp_path / "p.csv"))
     assert rc == 0, err

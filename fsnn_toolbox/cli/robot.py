@@ -74,14 +74,16 @@ def _fit(args: argparse.Namespace) -> int:
     fs, lin = model.fits["fsnn"], model.fits["linear"]
     payload: dict[str, Any] = {
         "output": args.output, "joints": joints, "n_base": model.n_base,
-        "n_harmonics": fs.n_harmonics, "ridge": fs.ridge, "baseline_ridge": lin.ridge,
-        "runs": model.fit_runs, "base_parameters": model.base_table("fsnn"),
+        "n_harmonics": fs.n_harmonics, "presliding": list(fs.presliding), "load": fs.load,
+        "ridge": fs.ridge, "baseline_ridge": lin.ridge, "runs": model.fit_runs, "base_parameters": model.base_table("fsnn"),
         "armature_in_base": [n for n in model.base.names if n.endswith(".armature")],
     }
 
     def human() -> str:
         lines = [f"robot {model.name}: {len(joints)} joints, {model.n_base} base parameters; FSNN friction with "
-                 f"{fs.n_harmonics} harmonics, ridge {fs.ridge:g} (blocked CV on the fit runs); written to "
+                 f"{fs.n_harmonics} harmonics, pre-sliding "
+                 f"{', '.join(f'{x:g}' for x in fs.presliding) + ' rad' if fs.presliding else 'none'}, "
+                 f"load term {'yes' if fs.load else 'no'}, ridge {fs.ridge:g} (blocked CV on the fit runs); written to "
                  f"{args.output}",
                  "fit runs, relative torque error per joint (%), FSNN | linear baseline:"]
         for r in model.fit_runs:
