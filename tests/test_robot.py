@@ -159,7 +159,8 @@ def test_fsnn_beats_linear_on_stribeck_friction(tmp_path: Path) -> None:
     for i, s in enumerate((11, 12, 13)):
         _write_run(tmp_path / f"s{i}.csv", s, kind="stribeck")
     spec = load_robot_spec(_spec(tmp_path, [("s0.csv", 0.0), ("s1.csv", 0.0)],
-                                 extra="[friction]\nn_harmonics = [3, 5, 8]\nstick_velocity = 0.0"))
+                                 extra="[friction]\nn_harmonics = [3, 5, 8]\nstick_velocity = 0.0\n"
+                                       "presliding = 0\nload = false"))
     model = fit_robot(spec)
     f = model.predict(model.read_log(tmp_path / "s2.csv")).figures()
     assert all(a < 0.7 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
@@ -213,6 +214,8 @@ def test_cli_fit_and_compare_json(linear_arm: tuple[Path, object], tmp_path: Pat
     assert rc == 0, err
     fit = json.loads(out)
     assert fit["joints"] == ["j1", "j2"] and all("std" in b for b in fit["base_parameters"])
+    # the CV's choices among the default pre-sliding / load candidates are reported
+    assert isinstance(fit["presliding"], list) and isinstance(fit["load"], bool)
     rc, out, err = _cli(capsys, "robot", "compare", str(tmp_path / "m.json"), str(d / "c.csv"), "--json",
                         "-o", str(tmp_path / "p.csv"))
     assert rc == 0, err
@@ -347,7 +350,8 @@ def test_shaped_friction_holds_its_shape(tmp_path: Path) -> None:
     unconstrained fit of the same data (8 harmonics, breakaway friction) is not."""
     for i, s in enumerate((21, 22)):
         _write_run(tmp_path / f"h{i}.csv", s, kind="stribeck", n=1500)
-    base = "[friction]\nn_harmonics = 8\nridge = 1e-10\nstick_velocity = 0.0\n"
+    # a Dahl element among the candidates: the shape acts on the steady curve with it
+    base = "[friction]\nn_harmonics = 8\nridge = 1e-10\nstick_velocity = 0.0\npresliding = [0, 1e-3]\nload = false\n"
     free = fit_robot(load_robot_spec(_spec(tmp_path, [("h0.csv", 0.0), ("h1.csv", 0.0)], extra=base)))
     shaped = fit_robot(load_robot_spec(_spec(tmp_path, [("h0.csv", 0.0), ("h1.csv", 0.0)],
                                              extra=base + 'shape = "dissipative,monotone_from=0.2,bias"')))
@@ -391,6 +395,8 @@ max_simulation_rms = 0.05
     assert res["verdict"] == "PASS" and {c["joint"] for c in res["checks"]} == {"j1", "j2"}
     html = (tmp_path / "o" / "two_robot.html").read_text()
     assert "Friction of each joint" in html and "Base parameters" in html and "verdict pass" in html.lower()
+    # the drift window spans the recipe's 0.5 s (the default simulation_window): 51 samples at 100 Hz
+    assert "RMS over 51 samples (0.5 s)" in html
     (tmp_path / "r.toml").write_text(text.replace("LIMIT", "0.01"))
     rc, out, err = _cli(capsys, "report", str(tmp_path / "r.toml"), "--out", str(tmp_path / "o"),
                         "--format", "html")
@@ -588,3 +594,116 @@ def test_study_report_guards_replay_and_validation_logs(tmp_path: Path, capsys: 
         last = err.splitlines()[-1]  # a cold numba cache adds a "compiling kernels" notice before it
         assert rc == 2 and out_ == "" and f"is the input {key}" in last and "Traceback" not in err, err
     assert victim.read_bytes() == before
+
+
+def test_presliding_state_is_the_dahl_model() -> None:
+    """The Dahl state against its closed form: from rest, a displacement d gives
+    1 - exp(-d/x0) however it is split into steps; at rest it holds; a reversal by d from +1
+    gives -1 + 2 exp(-d/x0); the simulation's one-step update is the same recursion."""
+    from fsnn_toolbox.robot.friction import JointFriction, presliding_state
+
+    x0 = 1e-3
+    q = np.concatenate([np.linspace(0, 2e-3, 7), np.full(5, 2e-3), 2e-3 - np.linspace(0, 1e-3, 4)[1:]])
+    s = presliding_state(q, x0)
+    assert s[6] == pytest.approx(1 - math.exp(-2.0), rel=1e-12)
+    np.testing.assert_array_equal(s[6:11], s[6])
+    s_top = presliding_state(np.linspace(0, 0.05, 11), x0)[-1]
+    assert s_top == pytest.approx(1.0, abs=1e-12)
+    back = presliding_state(np.concatenate([np.linspace(0, 0.05, 11), [0.05 - 1e-3]]), x0)[-1]
+    assert back == pytest.approx(-1 + 2 * math.exp(-1.0), rel=1e-9)
+    fr = JointFriction("fsnn", 0.0, None, 0, True, (x0, 3 * x0))
+    c = np.zeros(2)
+    for dq in np.diff(q):
+        c = fr.advance(c, float(dq))
+    np.testing.assert_allclose(c, [s[-1], presliding_state(q, 3 * x0)[-1]], rtol=1e-12)
+    np.testing.assert_allclose(fr.initial_state(q), c, rtol=1e-12)
+
+
+def _write_paused_run(path: Path, seed: int, *, memory: bool, n: int = 2500, load: float = 0.0) -> None:
+    """A log whose joints stop and hold for a while between motions (a 2-link arm); friction
+    b v + c plus either a Dahl state F_d s(q) (x0 = 2 mrad: the joint holds its last friction at
+    rest) or a memoryless Coulomb step F_d sgn(v) beyond 0.01 rad/s (no friction at rest)."""
+    rng = np.random.default_rng(seed)
+    model = pin.buildModelFromUrdf(str(URDF))
+    data = model.createData()
+    dt, sub = 0.01, 20
+    tf = dt / sub * np.arange(n * sub)
+    per = rng.uniform(3.0, 4.0, 2)
+    # progress rate: 0 for a third of each period (the hold), a smooth bump otherwise
+    ph = ((tf[:, None] / per[None, :]) % 1.0)
+    rate = np.where(ph < 2 / 3, np.sin(1.5 * np.pi * ph) ** 2, 0.0)
+    u = np.cumsum(rate, axis=0) * dt / sub
+    amp, w = rng.uniform(0.5, 0.9, 2), rng.uniform(1.5, 2.5, 2)
+    qf = amp * np.sin(w * u)
+    vf = np.gradient(qf, dt / sub, axis=0)
+    af = np.gradient(vf, dt / sub, axis=0)
+    q, v, a = qf[::sub], vf[::sub], af[::sub]
+    tau = np.array([pin.rnea(model, data, q[k], v[k], a[k]) for k in range(n)]) + a * np.array(ARMATURE)
+    from fsnn_toolbox.robot.friction import presliding_state
+
+    rigid = tau.copy()
+    for j, (b, fc, c) in enumerate(LINEAR):
+        vs = np.where(np.abs(v[:, j]) < 0.01, 0.0, v[:, j])
+        step = presliding_state(q[:, j], 2e-3) if memory else np.sign(vs)
+        tau[:, j] += b * v[:, j] + c + (fc + load * np.abs(rigid[:, j])) * step
+    cur = tau / np.array(GAINS) + rng.normal(0, 0.01, tau.shape)
+    t = dt * np.arange(n)
+    rows = np.column_stack([t + 100.0, q, v, cur])
+    path.write_text("\n".join(",".join(f"{x:.7f}" for x in r) for r in rows) + "\n")
+
+
+def _fit_paused(tmp_path: Path, seed: int, friction: str, **kw: object) -> tuple[object, object]:
+    """Three paused runs (seeds ``seed``..``seed + 2``): fit on the first two with the
+    ``[friction]`` lines given (3 harmonics, ridge 1e-6, stick band 0.01 rad/s beside them),
+    return the model and the third run's log."""
+    for i in range(3):
+        _write_paused_run(tmp_path / f"p{i}.csv", seed + i, **kw)  # type: ignore[arg-type]
+    spec = load_robot_spec(_spec(tmp_path, [("p0.csv", 0.0), ("p1.csv", 0.0)],
+                                 extra=f"[friction]\nn_harmonics = [3]\nridge = [1e-6]\nstick_velocity = 0.01\n{friction}"))
+    model = fit_robot(spec)
+    return model, model.read_log(tmp_path / "p2.csv")
+
+
+@pytest.mark.parametrize("memory", [True, False])
+def test_presliding_chosen_by_cv_only_when_the_joint_holds_its_friction(tmp_path: Path, memory: bool) -> None:
+    """A joint that keeps its last friction at rest: CV picks the pre-sliding state and the FSNN
+    predicts an unseen run far better than the linear baseline (whose stick band gives no
+    friction at rest).  Memoryless friction (none at rest): CV says no (x0 = 0)."""
+    model, log = _fit_paused(tmp_path, 40, "presliding = [0, 2e-3]", memory=memory)
+    fs = model.fits["fsnn"]  # type: ignore[attr-defined]
+    f = model.predict(log).figures()  # type: ignore[attr-defined]
+    assert not fs.load
+    if memory:
+        assert fs.presliding == (2e-3,)
+        assert all(a < 0.5 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
+    else:
+        assert fs.presliding == ()
+
+
+def test_load_dependent_friction_chosen_by_cv(tmp_path: Path) -> None:
+    """Coulomb friction growing by 15 % of the transmitted rigid-body torque: CV picks the
+    load-dependent term (on the data above, without it, it does not) and the FSNN predicts an
+    unseen run more than 15 % better than the linear baseline on both joints."""
+    model, log = _fit_paused(tmp_path, 50, "presliding = 0\nload = [false, true]", memory=False, load=0.15)
+    assert model.fits["fsnn"].load  # type: ignore[attr-defined]
+    f = model.predict(log).figures()  # type: ignore[attr-defined]
+    assert all(a < 0.85 * b for a, b in zip(f["fsnn"]["rel_err_percent"], f["linear"]["rel_err_percent"]))
+
+
+def test_simulation_carries_the_presliding_state(tmp_path: Path) -> None:
+    """An arm whose joints hold their last friction at rest, fitted with the pre-sliding state
+    and the load term: a window that starts while both joints hold tracks the log; the same
+    model with its state restarted at 0 (what a memoryless simulation does) drifts further."""
+    from fsnn_toolbox.robot.simulate import simulate_window
+
+    model, log = _fit_paused(tmp_path, 60, "presliding = 2e-3\nload = true", memory=True)
+    still = np.flatnonzero(np.all(np.abs(log.v) < 1e-3, axis=1))
+    start = int(still[len(still) // 2])
+    good = simulate_window(model, log, start, 80, kind="fsnn", substeps=5)
+    assert max(good["rms_rad"]) < 1e-2
+    import dataclasses
+
+    fresh = dataclasses.replace(log, q=log.q[start:], v=log.v[start:], a=log.a[start:], t=log.t[start:],
+                                tau=log.tau[start:], tau_filtered=log.tau_filtered[start:])
+    reset = simulate_window(model, fresh, 0, 80, kind="fsnn", substeps=5)
+    assert max(reset["rms_rad"]) > 2 * max(good["rms_rad"])

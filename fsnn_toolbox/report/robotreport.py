@@ -153,7 +153,8 @@ def _checks(model: Any, preds: list[Any], logs_fit: list[Any], ck: _Checks) -> l
         rows.append(RobotCheckRow(jn, "dissipative friction", worst, 0.0, ">=", "N m",
                                   "min over the fitted velocities of f(v) sign(v) outside the stick band"))
     p0 = preds[0]
-    n = max(2, int(round(ck.simulation_window * p0.log.fs)))
+    # round(window fs) + 1 samples span the window (simulate_windows' rule): was one sample short
+    n = max(2, int(round(ck.simulation_window * p0.log.fs)) + 1)
     start = p0.log.n_samples // 3
     try:
         sim = simulate_window(model, p0.log, start, n, kind="fsnn", substeps=5)
@@ -163,7 +164,8 @@ def _checks(model: Any, preds: list[Any], logs_fit: list[Any], ck: _Checks) -> l
         rms, why = [math.nan] * len(names), f" ({exc})"
     for j, jn in enumerate(names):
         rows.append(RobotCheckRow(jn, "simulated position drift", float(rms[j]), ck.max_simulation_rms, "<=", "rad",
-                                  f"{p0.log.label}: RMS over {n} samples from sample {start}, driven by the "
+                                  f"{p0.log.label}: RMS over {n} samples ({(n - 1) / p0.log.fs:.3g} s) from "
+                                  f"sample {start}, driven by the "
                                   f"logged torque{why}"))
     return rows
 
@@ -306,7 +308,10 @@ def build_robot_report(recipe: str | os.PathLike[str], doc: dict[str, Any], *, o
     fs = model.fits["fsnn"]
     protocol = (f"Fit on {', '.join(r.label for r in spec.runs)}: {model.n_base} base parameters (pivoted QR on the "
                 f"rigid-body regressor of {spec.urdf.name} with rotor inertias), each joint's friction in the same "
-                f"weighted least squares; FSNN harmonics {fs.n_harmonics} and ridge {fs.ridge:g} chosen by "
+                f"weighted least squares; FSNN harmonics {fs.n_harmonics}, pre-sliding distance "
+                f"{', '.join(f'{x:g}' for x in fs.presliding) + ' rad' if fs.presliding else 'none'}, "
+                f"load-dependent term "
+                f"{'yes' if fs.load else 'no'} and ridge {fs.ridge:g} chosen by "
                 f"{spec.friction.folds}-fold blocked cross-validation on the fit runs only"
                 + (f", shape '{spec.friction.shape}'" if spec.friction.shape else "")
                 + ". The validation runs are scored once. Figures: 100 ||tau_hat - tau|| / ||tau|| per joint "
@@ -315,7 +320,9 @@ def build_robot_report(recipe: str | os.PathLike[str], doc: dict[str, Any], *, o
         version=__version__, name=name, title=title, passed=all(r.passed for r in rows), rows=rows,
         lead=f"{nj} joints; FSNN friction per joint beside the linear viscous + Coulomb + offset IDIM baseline.",
         protocol=protocol, run_head=run_head, run_rows=run_rows, friction_fig=friction_fig,
-        friction_note=f"Stick band: |v| < {spec.friction.stick_velocity:g} rad/s gives no friction term.",
+        friction_note=(f"Stick band: |v| < {spec.friction.stick_velocity:g} rad/s gives no velocity term"
+                       + (" (the pre-sliding state holds the friction a joint had when it stopped; the curves "
+                          "show the steady sliding friction)." if fs.presliding else ".")),
         friction_rows=friction_rows, prediction_figs=pred_figs,
         base_note="Each base parameter is the standard parameter named plus the grouped ones it absorbs "
                   "(definition); standard deviations of the weighted least squares.",

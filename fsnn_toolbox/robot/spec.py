@@ -18,6 +18,9 @@
     [friction]                          # per joint: FSNN of the joint velocity + jump neuron, and
                                         # the linear viscous + Coulomb + offset baseline (both fitted)
     n_harmonics = [2, 3, 5, 8]          # candidates: chosen by cross-validation on the runs
+    presliding = [0, 3e-4, 1e-3, 3e-3, [3e-4, 3e-3]]  # Dahl pre-sliding distances, rad (0: none;
+                                        # a list: Maxwell-slip elements); CV candidates
+    load = [false, true]                # a load-dependent Coulomb term; CV candidates
     [[run]]
     file = "ur-20_02_12-40sec_12harm.csv"
     [[run]]
@@ -84,6 +87,12 @@ class FrictionTable(Table):
     stribeck_velocity: Annotated[float, Field(description="a velocity > 0, rad/s", gt=0)] = 0.05
     stick_velocity: Annotated[float, Field(description="a velocity >= 0, rad/s", ge=0)] = 0.01
     position_harmonics: Annotated[int, Field(description="an int in [0, 30]", ge=0, le=30)] = 0
+    presliding: Annotated[float | list[float | list[float]], Field(
+        description="a pre-sliding distance >= 0 in rad (0: no pre-sliding state) or a list of candidates, "
+                    "each a distance or a list of distances (Maxwell-slip elements)")] = \
+        [0.0, 3e-4, 1e-3, 3e-3, [3e-4, 3e-3]]
+    load: Annotated[bool | list[bool], Field(
+        description="true or false (a load-dependent Coulomb term), or a list of candidates")] = [False, True]
     folds: Annotated[int, Field(description="an int in [2, 20]", ge=2, le=20)] = 4
     shape: Annotated[str | None, Field(description="a shape spec such as 'physical,bias' "
                                        "(fsnn_toolbox.model.shape.ShapeSpec.parse)")] = None
@@ -188,6 +197,8 @@ class FrictionSpec:
     position_harmonics: int = 0
     folds: int = 4
     shape: str | None = None
+    presliding: tuple[tuple[float, ...], ...] = ((), (3e-4,), (1e-3,), (3e-3,), (3e-4, 3e-3))
+    load: tuple[bool, ...] = (False, True)
 
 
 @dataclass(frozen=True)
@@ -320,6 +331,13 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
     if not rg or not all(math.isfinite(x) and x >= 0 for x in rg):
         raise ConfigError(f"{src}: friction.ridge must be a number >= 0 or a non-empty list of them, "
                           f"got {fr.ridge!r}")
+    ps = presliding_candidates(fr.presliding)
+    if ps is None:
+        raise ConfigError(f"{src}: friction.presliding must be a distance in [0, 1] rad or a non-empty list "
+                          f"of candidates (each a distance or a list of distances), got {fr.presliding!r}")
+    ld = tuple(bool(x) for x in fr.load) if isinstance(fr.load, list) else (bool(fr.load),)
+    if not ld:
+        raise ConfigError(f"{src}: friction.load must be true, false or a non-empty list of them")
     if fr.shape is not None:
         from ..model.shape import ShapeSpec
 
@@ -329,7 +347,8 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
             raise ConfigError(f"{src}: friction.shape {fr.shape!r}: {exc}") from None
     friction = FrictionSpec(n_harmonics=nh, ridge=rg, jump=fr.jump,
                             stribeck_velocity=fr.stribeck_velocity, stick_velocity=fr.stick_velocity,
-                            position_harmonics=fr.position_harmonics, folds=fr.folds, shape=fr.shape)
+                            position_harmonics=fr.position_harmonics, folds=fr.folds, shape=fr.shape,
+                            presliding=ps, load=ld)
     ft = doc.fit or FitTable.model_validate({})
     runs = []
     for i, rt in enumerate(doc.run):
@@ -350,6 +369,48 @@ def robot_spec_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "ro
                      payload=ft.payload)
 
 
+def presliding_candidates(raw: Any) -> tuple[tuple[float, ...], ...] | None:
+    """Pre-sliding candidates from a spec value: each a tuple of distances (0 dropped: a
+    candidate ``0`` is no pre-sliding state); None when a distance is not in [0, 1] rad.
+
+    Examples
+    --------
+    >>> presliding_candidates([0, 1e-3, [3e-4, 3e-3]])
+    ((), (0.001,), (0.0003, 0.003))
+    """
+    cands = raw if isinstance(raw, list | tuple) else [raw]
+    out = []
+    for c in cands:
+        xs = [float(x) for x in (c if isinstance(c, list | tuple) else [c])]
+        if not all(math.isfinite(x) and 0 <= x <= 1 for x in xs):
+            return None
+        out.append(tuple(sorted(x for x in xs if x > 0)))
+    return tuple(out) if out else None
+
+
+def read_text_input(p: Path, what: str, error: type[Exception]) -> str:
+    """The UTF-8 text of a small input file (a spec or a model file), capped in size.
+
+    Parameters
+    ----------
+    p : Path
+    what : str
+        What the file is, for the message (``"robot spec"``, ``"model file"``).
+    error : type of Exception
+        Raised, with one line naming the file, when it is missing or not UTF-8 text.
+
+    Returns
+    -------
+    str
+    """
+    try:
+        return regular_input(p, max_bytes=CONFIG_MAX_BYTES).read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise error(f"{p}: no such {what}") from None
+    except UnicodeDecodeError:
+        raise error(f"{p}: not a UTF-8 text file") from None
+
+
 def load_robot_spec(path: str | os.PathLike[str]) -> RobotSpec:
     """Read a robot spec TOML file.
 
@@ -367,12 +428,7 @@ def load_robot_spec(path: str | os.PathLike[str]) -> RobotSpec:
         A missing file, a TOML syntax error or a bad key (naming the file and key).
     """
     p = Path(path)
-    try:
-        text = regular_input(p, max_bytes=CONFIG_MAX_BYTES).read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"{p}: no such robot spec") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"{p}: not a UTF-8 text file") from None
+    text = read_text_input(p, "robot spec", ConfigError)
     try:
         d = loads_toml(text)
     except tomllib.TOMLDecodeError as exc:
