@@ -134,8 +134,8 @@ def _robot_recipe(path: str) -> dict | None:
 
 
 def _robot_report(args: argparse.Namespace, doc: dict, formats: list[str], say) -> int:  # noqa: ANN001
-    from ..report.robotreport import build_robot_report, robot_report_files
     from ..report.base import count_line
+    from ..report.robotreport import build_robot_report, robot_report_files
     from ._common import emit
     from ._guard import guard_outputs
 
