@@ -478,28 +478,17 @@ def _ident(recipe: Recipe, fp: FitPart) -> IdentPart:
 
 
 def _baselines(recipe: Recipe, fp: FitPart) -> list[Baseline]:
-    from ..sim.friction import FRICTION_MODELS
+    from ..sim.friction import baseline_scale, fit_baseline
 
     v, fr, n = fp.velocity, fp.friction, fp.n_estimation
     ve, fe = v[:n], fr[:n]
-    moving = np.abs(ve) > 0.05 * float(np.max(np.abs(ve)) or 1.0)
-    fc0 = float(np.median(np.abs(fe[moving]))) if np.any(moving) else float(np.median(np.abs(fe)))
-    fc0 = max(fc0, 1e-6)
-    vmax = float(np.max(np.abs(ve))) or 1.0
-    start: dict[str, dict[str, float]] = {
-        "coulomb": {"fc": fc0},
-        "viscous": {"fv": fc0 / vmax},
-        "stribeck": {"fc": fc0, "fs": 1.3 * fc0, "vs": 0.05 * vmax, "fv": 0.0, "delta": 2.0},
-        "tanh": {"fc": fc0, "vt": 0.01 * vmax, "fv": 0.0},
-        "tanh_stribeck": {"fc": fc0, "fs": 1.3 * fc0, "vs": 0.05 * vmax, "vt": 0.005 * vmax,
-                          "fv": 0.0, "delta": 2.0},
-    }
+    scale = baseline_scale(ve, fe)  # each kind's starting point (FrictionModel.baseline_start)
     # least squares on at most 5000 evenly spread estimation samples (the RMSEs below use all)
     sub = np.linspace(0, n - 1, min(n, 5000)).astype(int) if n else np.arange(0)
     out = []
     for name in recipe.fit.baselines:
         try:
-            m = FRICTION_MODELS[name](**start[name]).fit(ve[sub], fe[sub])
+            m = fit_baseline(name, ve[sub], fe[sub], scale=scale)
             pred = np.asarray(m(v), dtype=float)
             info = m.fit_
             out.append(Baseline(name, m, m.params, _rms(fe - pred[:n]), _rms(fr[n:] - pred[n:]),

@@ -40,6 +40,8 @@ from .._jitcache import guard_cache
 from ..model import kernels as _model_kernels
 from . import layout as L
 from . import rloop as _rloop
+from .friction import dispatch as _friction_dispatch
+from .friction import stepping as _stepping
 from .layout import N_ACC, N_SIGNALS, SIGNAL_NAMES, STATUS_TEXT
 from .rloop import torque_error
 
@@ -51,7 +53,7 @@ phi_row = nb.njit(cache=True, nogil=True, inline="always")(
     getattr(_phi_row_dispatcher, "py_func", _phi_row_dispatcher))  # plain function when JIT is off
 
 __all__ = ["FK_MODEL", "friction_dir", "closed_loop", "scratch_size", "closed_loop_batch", "control_law", "friction_curve",
-           "plant_step", "signal_eval", "hunting_figures", "trace_start", "N_SIGNALS", "SIGNAL_NAMES", "N_ACC",
+           "plant_step", "friction_state_rate", "signal_eval", "hunting_figures", "trace_start", "N_SIGNALS", "SIGNAL_NAMES", "N_ACC",
            "STATUS_TEXT"]
 
 _JIT = {"cache": True, "nogil": True}
@@ -130,235 +132,17 @@ def signal_eval(kind, p, t, out):  # pragma: no cover
 
 
 # --------------------------------------------------------------------------- friction
-@nb.njit(**_INLINE)
-def _slip_force(kind, fp, s, v):  # pragma: no cover
-    """Kinetic friction in slip with direction ``s`` (Stribeck and tanh kinds), N m."""
-    if kind == 6:
-        return fp[0] * math.tanh(v / fp[5]) + fp[4] * v
-    g = fp[0] + (fp[1] - fp[0]) * math.exp(-(abs(v) / fp[2]) ** fp[3])
-    if kind == 7:
-        return g * math.tanh(v / fp[5]) + fp[4] * v
-    return s * g + fp[4] * v
-
-
-@nb.njit(**_INLINE)
-def friction_curve(kind, fp, v, z):  # pragma: no cover
-    """Friction torque as a function of the velocity (and the LuGre state ``z``),
-    ``sign(0) = 0``: what an ideal compensator that measures ``v`` would apply, N m."""
-    if kind == 0:
-        return 0.0
-    s = 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
-    if kind == 1 or kind == 2:
-        return s * fp[0] + fp[4] * v
-    if kind == 4:
-        if abs(v) < fp[6]:
-            return 0.0
-        return s * fp[0] + fp[4] * v
-    if kind == 5:
-        g = fp[0] + (fp[1] - fp[0]) * math.exp(-(v / fp[2]) ** 2)
-        zd = v - fp[7] * abs(v) * z / g
-        return fp[7] * z + fp[8] * zd + fp[4] * v
-    if kind == 3:
-        if s == 0.0:
-            return 0.0
-    return _slip_force(kind, fp, s, v)
-
-
-@nb.njit(**_INLINE)
-def _friction_actual(kind, fp, v, z, a):  # pragma: no cover
-    """Friction acting at a state under the net applied torque ``a`` (sticking balances
-    ``a`` up to the breakaway level), N m."""
-    if (kind == 1 or kind == 3 or kind == 4) and v == 0.0:
-        if abs(a) <= fp[1]:
-            return a
-        s = 1.0 if a > 0.0 else -1.0
-        return s * fp[1]
-    if kind == 4 and abs(v) < fp[6]:
-        if abs(a) <= fp[1]:
-            return a
-    return friction_curve(kind, fp, v, z)
-
-
-# --------------------------------------------------------------------------- exact step
-@nb.njit(**_INLINE)
-def _lin_advance(q, v, b, c, J, t, out):  # pragma: no cover
-    """Exact solution of ``J v' = b - c v``, ``q' = v`` over ``t`` into ``out[0:2]``."""
-    k = c / J
-    x = k * t
-    if abs(x) < 1e-9:
-        acc = (b - c * v) / J
-        out[0] = q + v * t + 0.5 * acc * t * t
-        out[1] = v + acc * t
-        return
-    vinf = b / c
-    if out.shape[0] >= 5 and out[2] == x:
-        # the exponentials of the last step of this length (out[2:5] = x, e, em1: a caller's
-        # memo, the batch-major kernel's; the same numbers as computing them again)
-        e = out[3]
-        em1 = out[4]
-    else:
-        e = math.exp(-x)
-        em1 = -math.expm1(-x)
-        if out.shape[0] >= 5:
-            out[2] = x
-            out[3] = e
-            out[4] = em1
-    out[1] = vinf + (v - vinf) * e
-    out[0] = q + vinf * t + (v - vinf) * em1 / k
-
-
-@nb.njit(**_INLINE)
-def _time_to_zero(v, b, c, J):  # pragma: no cover
-    """Time for ``J v' = b - c v`` to reach ``v = 0`` from ``v != 0`` (inf if never)."""
-    if abs(c) * 1e-12 * abs(v) >= abs(b) or b == 0.0:
-        return math.inf
-    if c == 0.0:
-        t = -v * J / b
-        return t if t > 0.0 else math.inf
-    vinf = b / c
-    arg = -v / vinf
-    if arg <= -1.0:
-        return math.inf
-    t = math.log1p(arg) * J / c
-    if t > 0.0 and math.isfinite(t):
-        return t
-    return math.inf
-
-
-@nb.njit(**_INLINE)
-def _rk4_slip(kind, fp, s, q, v, a, c, J, dt, out):  # pragma: no cover
-    """One RK4 step of ``J v' = a - c v - F_slip(s, v)``, ``q' = v``."""
-    k1 = (a - c * v - _slip_force(kind, fp, s, v)) / J
-    v2 = v + 0.5 * dt * k1
-    k2 = (a - c * v2 - _slip_force(kind, fp, s, v2)) / J
-    v3 = v + 0.5 * dt * k2
-    k3 = (a - c * v3 - _slip_force(kind, fp, s, v3)) / J
-    v4 = v + dt * k3
-    k4 = (a - c * v4 - _slip_force(kind, fp, s, v4)) / J
-    out[0] = q + dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-    out[1] = v + dt / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
-
-
-@nb.njit(**_INLINE)
-def plant_step(kind, fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
-    """Advance the plant state ``x = [q, v, z]`` by ``dt`` under the constant torque ``a``
-    and the linear damping ``c`` (``J v' = a - c v - F``), in place.
-
-    Sticking (Coulomb, Stribeck, Karnopp): a wheel at rest stays at rest while
-    ``|a| <= F_s``, and leaves in the direction of ``a`` otherwise.
-    """
-    q = x[0]
-    v = x[1]
-    if kind == 0 or kind == 2 or kind == 1 or kind == 4:
-        cc = c + fp[4]
-        fc = fp[0] if kind != 2 else 0.0
-        fs = fp[1] if kind != 2 else 0.0
-        if kind == 2:
-            _lin_advance(q, v, a, cc, J, dt, tmp)
-            x[0] = tmp[0]
-            x[1] = tmp[1]
-            return
-        if kind == 0:
-            _lin_advance(q, v, a, c, J, dt, tmp)
-            x[0] = tmp[0]
-            x[1] = tmp[1]
-            return
-        if kind == 4 and v != 0.0 and abs(v) < fp[6] and abs(a) <= fs:
-            v = 0.0  # Karnopp: inside the band the body sticks
-        trem = dt
-        for _ in range(6):
-            if v == 0.0:
-                if abs(a) <= fs:
-                    break
-                s = 1.0 if a > 0.0 else -1.0
-            else:
-                s = 1.0 if v > 0.0 else -1.0
-            b = a - s * fc
-            if v != 0.0 and cc >= 0.0 and abs(v) * J >= 2.0 * trem * abs(b - cc * v):
-                # no stop within trem: |v'| is largest at the start (cc >= 0), so the time to
-                # zero is >= 2 trem; the branch below is the same without the log1p
-                tz = math.inf
-            else:
-                tz = _time_to_zero(v, b, cc, J) if v != 0.0 else math.inf
-            if tz >= trem:
-                _lin_advance(q, v, b, cc, J, trem, tmp)
-                q = tmp[0]
-                v = tmp[1]
-                if v * s < 0.0:  # round-off past the stop
-                    v = 0.0
-                break
-            _lin_advance(q, v, b, cc, J, tz, tmp)
-            q = tmp[0]
-            v = 0.0
-            trem -= tz
-        x[0] = q
-        x[1] = v
-        return
-    if kind == 5:
-        # LuGre: linearly implicit (backward) Euler of (v, z) with the bristle rate
-        # alpha = sigma0 |v| / g(v) frozen over each sub-step: L-stable for the stiff z
-        z = x[2]
-        s0 = fp[7]
-        s1 = fp[8]
-        d = c + s1 + fp[4]
-        h = dt / nsub
-        for _ in range(nsub):
-            g = fp[0] + (fp[1] - fp[0]) * math.exp(-(v / fp[2]) ** 2)
-            al = s0 * abs(v) / g
-            den = 1.0 + h * al
-            e = s0 - s1 * al
-            v1 = (J * v + h * a - h * e * z / den) / (J + h * d + h * h * e / den)
-            z = (z + h * v1) / den
-            v = v1
-            q = q + h * v1
-        x[0] = q
-        x[1] = v
-        x[2] = z
-        return
-    # Stribeck and tanh kinds: RK4 sub-steps; for Stribeck the zero crossing is located
-    h = dt / nsub
-    trem = dt
-    fs = fp[1]
-    if kind != 3:
-        for _ in range(nsub):
-            _rk4_slip(kind, fp, 0.0, q, v, a, c, J, h, tmp)
-            q = tmp[0]
-            v = tmp[1]
-        x[0] = q
-        x[1] = v
-        return
-    for _ in range(nsub + 8):
-        if trem <= 0.0:
-            break
-        if v == 0.0:
-            if abs(a) <= fs:
-                break
-            s = 1.0 if a > 0.0 else -1.0
-        else:
-            s = 1.0 if v > 0.0 else -1.0
-        hh = h if h < trem else trem
-        _rk4_slip(kind, fp, s, q, v, a, c, J, hh, tmp)
-        if tmp[1] * s > 0.0:
-            q = tmp[0]
-            v = tmp[1]
-            trem -= hh
-            continue
-        # zero crossing inside the sub-step: bisection on the step length
-        lo = 0.0
-        hi = hh
-        for _ in range(50):
-            mid = 0.5 * (lo + hi)
-            _rk4_slip(kind, fp, s, q, v, a, c, J, mid, tmp)
-            if tmp[1] * s > 0.0:
-                lo = mid
-            else:
-                hi = mid
-        _rk4_slip(kind, fp, s, q, v, a, c, J, hi, tmp)
-        q = tmp[0]
-        v = 0.0
-        trem -= hi
-    x[0] = q
-    x[1] = v
+# Every friction kind's physics lives in its own module of sim/friction (curve, static band,
+# plant step); the integer dispatch over the registered kinds is generated from the registry
+# (sim/friction/dispatch.py) and inlined here: one compiled loop for every kind.
+_FD = _friction_dispatch.load()
+friction_curve = _FD.friction_curve
+_friction_actual = _FD.friction_actual
+plant_step = _FD.plant_step
+friction_state_rate = _FD.state_rate
+# the exact linear step and its stop time (sim/friction/stepping.py), under their old names
+_lin_advance = _stepping.lin_advance
+_time_to_zero = _stepping.time_to_zero
 
 
 # --------------------------------------------------------------------------- fitted plant
@@ -1081,5 +865,6 @@ def closed_loop_batch(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gain
 
 
 # numba's cache does not see changes in other files: the basis (model stage), the layout's
-# constants and the r-loop's torque error are compiled in (see fsnn_toolbox._jitcache)
-guard_cache(__name__, [_model_kernels, L, _rloop])
+# constants, the r-loop's torque error and the friction kinds (through their generated
+# dispatch, which registers the kinds' modules) are compiled in (see fsnn_toolbox._jitcache)
+guard_cache(__name__, [_model_kernels, L, _rloop, _FD, _stepping])

@@ -20,7 +20,6 @@ fail or crawl: use a smooth model (``TanhCoulomb``) there, and the toolbox's
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -33,6 +32,14 @@ from .scenario import Scenario
 from .simulator import pack_scenario
 
 __all__ = ["plant_nlsys", "controller_nlsys", "closed_loop_nlsys"]
+
+
+def _has_state(fkind: int) -> bool:
+    """The friction kind integrates an internal state ``z`` (its ``n_states``)."""
+    from .friction import kind_of
+
+    cls = kind_of(fkind)
+    return cls is not None and cls.n_states > 0
 
 
 def _control() -> Any:
@@ -71,7 +78,7 @@ def plant_nlsys(scenario: Scenario, name: str = "plant", dt: float | None = None
                           "simulate it with fsnn simulate")
     J, B, tmax = float(pk.pp[L.PP_J]), float(pk.pp[L.PP_B]), float(pk.pp[L.PP_TAU_MAX])
     fkind, fp = pk.fkind, pk.fp
-    lugre = fkind == 5
+    lugre = _has_state(pk.fkind)  # a friction state z (LuGre's bristles)
 
     def upd(t: float, x: np.ndarray, u: np.ndarray, params: dict[str, Any]) -> np.ndarray:
         v = float(x[1])
@@ -80,8 +87,7 @@ def plant_nlsys(scenario: Scenario, name: str = "plant", dt: float | None = None
         fr = K.friction_curve(fkind, fp, v, z)
         acc = (tau + float(u[1]) - B * v - fr) / J
         if lugre:
-            g = fp[0] + (fp[1] - fp[0]) * math.exp(-((v / fp[2]) ** 2))
-            return np.array([v, acc, v - fp[7] * abs(v) * z / g])
+            return np.array([v, acc, K.friction_state_rate(fkind, fp, v, z)])
         return np.array([v, acc])
 
     def out(t: float, x: np.ndarray, u: np.ndarray, params: dict[str, Any]) -> np.ndarray:
@@ -162,9 +168,9 @@ def controller_nlsys(scenario: Scenario, name: str = "controller", dt: float | N
     if scenario.controller.has_integral:
         raise ParameterError("controller_nlsys: integral action (pid, PI cascade) is not available "
                              "as a python-control block; simulate it with fsnn_toolbox.sim.simulate")
-    if pk.ckind == L.CK_EXACT and pk.fkind == 5:
-        raise ParameterError("controller_nlsys: exact compensation of LuGre needs the plant's "
-                             "bristle state; not available as a separate block")
+    if pk.ckind == L.CK_EXACT and _has_state(pk.fkind):
+        raise ParameterError("controller_nlsys: exact compensation of a friction with an internal "
+                             "state (LuGre) needs the plant's state; not available as a separate block")
     bargs = basis_kernel_args(pk.basis)
     work_size = int(bargs[-1])
     bargs = bargs[:-1]
@@ -252,7 +258,7 @@ def initial_state(scenario: Scenario) -> np.ndarray:
     """
     pk = pack_scenario(scenario)
     x = [scenario.initial["q"], scenario.initial["q_dot"]]
-    if pk.fkind == 5:
+    if _has_state(pk.fkind):
         x.append(scenario.initial["z"])
     return np.concatenate([np.array(x), pk.w0])
 

@@ -96,7 +96,7 @@ class Plant:
     def kernel_params(self) -> tuple[np.ndarray, int, np.ndarray]:
         """``(pp = [J, B, tau_max, v_blowup], friction kind, friction params)``."""
         from .friction import KIND_CODES
-        from .friction.base import KERNEL_PARAM_SIZE
+        from .friction.stepping import FP_DELTA, FP_VS, FP_VT, KERNEL_PARAM_SIZE
 
         pp = np.array([self.inertia, self.damping, self.torque_limit, 1e4])
         if self.model is not None:
@@ -105,9 +105,9 @@ class Plant:
             return pp, FK_MODEL, np.zeros(KERNEL_PARAM_SIZE)
         if self.friction is None:
             fp = np.zeros(KERNEL_PARAM_SIZE)
-            fp[2] = 1.0
-            fp[3] = 2.0
-            fp[5] = 1.0
+            fp[FP_VS] = 1.0
+            fp[FP_DELTA] = 2.0
+            fp[FP_VT] = 1.0
             return pp, KIND_CODES["none"], fp
         return pp, self.friction.kind_code, self.friction.kernel_params(self.normal_force)
 

@@ -26,7 +26,6 @@ from ..model.lr import delta_rule_bound
 from . import _kernels as K
 from . import layout as L
 from .convergence import Convergence, ConvergenceCriterion, criterion_for, weights_convergence
-from .friction import KIND_CODES
 from .laws import LearningGain
 from .rloop import model_mismatch
 from .scenario import Scenario
@@ -41,7 +40,6 @@ SIGNAL_NAMES = L.SIGNAL_NAMES
 #: ``xi``: ``int e dt`` in rad s for ``pid``, ``int (kp e - q') dt`` in rad for a PI cascade);
 #: absent from every other run, so their columns stay :data:`SIGNAL_NAMES`
 INTEGRAL_COLUMN = "integral"
-_SMOOTH = (KIND_CODES["none"], KIND_CODES["viscous"], KIND_CODES["tanh"], KIND_CODES["tanh_stribeck"])
 
 
 def sampled_loop_factor(scenario: Scenario) -> float | None:
@@ -124,22 +122,8 @@ def _auto_substeps(sc: Scenario, k_gain: float) -> int:
         return int(min(max(n, 1), 10000))
     if fr is None:
         return 1
-    J = sc.plant.inertia
-    h = tb.step
-    p = fr.params
     c = sc.plant.damping + (k_gain if tb.mode != "sampled" else 0.0)
-    if fr.name == "lugre":
-        n = math.ceil(h * math.sqrt(p["sigma0"] / J) / 0.05)
-    elif fr.name == "stribeck":
-        slope = abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p["fv"]
-        n = math.ceil(h * (c + slope) / J / 0.2)
-    elif fr.name == "tanh":
-        n = math.ceil(h * (c + p["fc"] / p["vt"] + p["fv"]) / J / 0.2)
-    elif fr.name == "tanh_stribeck":
-        slope = p["fs"] / p["vt"] + abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p["fv"]
-        n = math.ceil(h * (c + slope) / J / 0.2)
-    else:
-        n = 1
+    n = fr.auto_substeps(tb.step, c, sc.plant.inertia)
     return int(min(max(n, 1), 10000))
 
 
@@ -155,15 +139,9 @@ def _smooth_friction_slope(sc: Scenario) -> tuple[float, str]:
     fr = sc.plant.effective_friction
     if fr is None:
         return 0.0, "no friction"
-    p = fr.params
-    if fr.name == "viscous":
-        return float(p["fv"]), "fv"
-    if fr.name == "tanh":
-        return float(p["fc"] / p["vt"] + p.get("fv", 0.0)), "Fc / v_t + fv"
-    if fr.name == "tanh_stribeck":
-        return (float(p["fs"] / p["vt"] + abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p.get("fv", 0.0)),
-                "Fs / v_t + |Fs - Fc| delta / v_s + fv")
-    return 0.0, fr.name
+    if not fr.smooth:
+        return 0.0, fr.name
+    return fr.max_slope(), fr.slope_formula
 
 
 def rk4_eigenvalue(sc: Scenario, k_gain: float, adapt_stiffness: float = 0.0) -> tuple[float, str]:
@@ -237,12 +215,8 @@ def _check_explicit_parts(sc: Scenario, k_gain: float, nsub: int) -> None:
     tb = sc.time
     fr = sc.plant.effective_friction
     J = sc.plant.inertia
-    if tb.substeps is not None and fr is not None and fr.name in ("tanh", "tanh_stribeck", "stribeck"):
-        p = fr.params
-        if fr.name == "stribeck":
-            slope = abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p.get("fv", 0.0)
-        else:
-            slope = _smooth_friction_slope(sc)[0]
+    if tb.substeps is not None and fr is not None and fr.explicit_slip:
+        slope = fr.max_slope()
         c = sc.plant.damping + (k_gain if tb.mode != "sampled" else 0.0)
         lam = (c + slope) / J
         z = tb.step / nsub * lam
@@ -289,11 +263,13 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     if pl.model is not None and sc.controller.kind == "exact":
         raise ConfigError(f"{sc.name}: controller.kind = 'exact' needs a friction table, not a model "
                           "plant (plant.model); use pd_fsnn with initial_model and frozen = true instead")
-    if tb.mode == "rk4" and fkind not in _SMOOTH:
-        fname = pl.friction.name if pl.friction is not None else "none"
+    if tb.mode == "rk4" and pl.friction is not None and not pl.friction.smooth:
+        from .friction import FRICTION_MODELS
+
+        smooth = ["none", *(n for n, c in FRICTION_MODELS.items() if c.smooth)]
         raise ConfigError(
-            f"{sc.name}: time.mode = 'rk4' needs smooth friction (none, viscous, tanh, "
-            f"tanh_stribeck), got {fname!r}: fixed-step RK4 erases jump friction "
+            f"{sc.name}: time.mode = 'rk4' needs smooth friction ({', '.join(smooth)}), "
+            f"got {pl.friction.name!r}: fixed-step RK4 erases jump friction "
             f"at low speed; use time.mode = 'continuous' (exact stick-slip step)"
         )
     rkind, rp = sc.reference.kernel_params()
@@ -585,7 +561,7 @@ SPECIALISE_NEURON_STEPS = 10_000_000_000
 
 def _loop_neurons(sc: Scenario) -> int:
     c = sc.controller
-    if c.kind != "pd_fsnn":
+    if not c.has_fsnn:  # every FSNN controller (pd_fsnn and cascade_fsnn)
         return 0
     from ..model.basis import n_neurons
 

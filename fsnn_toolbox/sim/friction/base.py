@@ -6,9 +6,26 @@ serialises with :meth:`FrictionModel.to_dict`, and it can be fitted to measured
 ``(v, F)`` pairs with :meth:`FrictionModel.fit` (``scipy.optimize.least_squares``):
 these parametric fits are the baselines that reports compare the FSNN against.
 
-The simulator does not call these Python methods in its loop: each model packs its
-parameters with :meth:`FrictionModel.kernel_params` for the compiled kernel
-(:mod:`fsnn_toolbox.sim._kernels`), which holds the one implementation of the physics.
+A friction model is a *registered kind* (like the weight laws of :mod:`fsnn_toolbox.sim.laws`):
+its module owns, beside the class, the compiled functions of its physics and the facts the
+rest of the toolbox asks about it, so a new model is that module and one registry line
+(:func:`fsnn_toolbox.sim.friction.register_friction`):
+
+* ``kernel_curve(fp, v, z)`` -- the friction torque as a function of the velocity (and of
+  the internal state ``z``), ``sign(0) = 0``;
+* ``kernel_actual(fp, v, z, a)`` (optional) -- the friction acting under the net applied
+  torque ``a`` (a static band balances ``a`` at rest); default: the curve;
+* ``kernel_step(fp, J, c, a, dt, nsub, x, tmp)`` -- advance ``x = [q, v, z]`` of
+  ``J v' = a - c v - F`` over ``dt`` in place (built from
+  :mod:`fsnn_toolbox.sim.friction.stepping`);
+* ``kernel_state_rate(fp, v, z)`` (kinds with ``n_states = 1``) -- ``z'``;
+* facts: :attr:`smooth`, :attr:`explicit_slip`, :meth:`max_slope`, :attr:`slope_formula`,
+  :meth:`auto_substeps`, :meth:`baseline_start`, :attr:`presets`, :attr:`batch_major`.
+
+Each model packs its parameters with :meth:`FrictionModel.kernel_params` into the named
+slots ``FP_*`` of :mod:`fsnn_toolbox.sim.friction.stepping`; the kernels call the kinds'
+functions through the integer dispatch generated from the registry
+(:mod:`fsnn_toolbox.sim.friction.dispatch`), one compiled loop for every kind.
 """
 
 from __future__ import annotations
@@ -21,16 +38,12 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ...errors import ParameterError, param_error
+from .stepping import KERNEL_PARAM_SIZE
 
 __all__ = ["FrictionModel", "FrictionFit", "KERNEL_PARAM_SIZE", "KIND_CODES"]
 
-#: length of the parameter vector the kernel receives
-KERNEL_PARAM_SIZE = 10
-#: model name -> kernel code
-KIND_CODES: dict[str, int] = {
-    "none": 0, "coulomb": 1, "viscous": 2, "stribeck": 3, "karnopp": 4,
-    "lugre": 5, "tanh": 6, "tanh_stribeck": 7,
-}
+#: model name -> kernel code (``none`` is 0; the registry adds every registered kind)
+KIND_CODES: dict[str, int] = {"none": 0}
 
 
 @dataclass(frozen=True)
@@ -80,8 +93,26 @@ class FrictionModel:
     fit_names: ClassVar[tuple[str, ...]] = ()
     #: name -> (lower, upper, "text for errors"), closed lower bound unless text says otherwise
     _limits: ClassVar[dict[str, tuple[float, float, str]]] = {}
-    #: True when F(v) is continuous (no jump at v = 0)
+    #: True when F(v) is continuous (no jump at v = 0): the ``rk4`` mode takes it
     smooth: ClassVar[bool] = False
+    #: kernel code, set by :func:`~fsnn_toolbox.sim.friction.register_friction`
+    code: ClassVar[int] = -1
+    #: the compiled functions of the kind (see the module docstring)
+    kernel_curve: ClassVar[Any] = None
+    kernel_actual: ClassVar[Any] = None
+    kernel_step: ClassVar[Any] = None
+    kernel_state_rate: ClassVar[Any] = None
+    #: internal friction states integrated by the plant (LuGre's bristle deflection ``z``)
+    n_states: ClassVar[int] = 0
+    #: the plant step integrates the slip by explicit RK4 sub-steps (their count follows
+    #: :meth:`max_slope`; an explicit ``time.substeps`` is checked against it)
+    explicit_slip: ClassVar[bool] = False
+    #: the formula of :meth:`max_slope` in words (messages)
+    slope_formula: ClassVar[str] = ""
+    #: named parameter sets (``{"model": name, "preset": key}`` in a scenario)
+    presets: ClassVar[dict[str, dict[str, float]]] = {}
+    #: the batch-major kernel (:mod:`fsnn_toolbox.sim._batch`) takes the kind
+    batch_major: ClassVar[bool] = True
 
     def __init__(self, **params: float) -> None:
         unknown = set(params) - set(self.param_names)
@@ -174,7 +205,43 @@ class FrictionModel:
     @property
     def kind_code(self) -> int:
         """Kernel code of the model."""
-        return KIND_CODES[self.name]
+        return type(self).code
+
+    def max_slope(self) -> float:
+        """A bound on ``max |dF/dv|`` in slip, N m s/rad (0 for a kind that does not
+        state one); :attr:`slope_formula` says which."""
+        return 0.0
+
+    def auto_substeps(self, step: float, damping: float, inertia: float) -> int:
+        """Sub-steps of the plant step within one step ``h`` (before the cap of 10 000).
+
+        Explicit RK4 slip: ``ceil(h (c + max|F'|) / J / 0.2)`` (``h_sub |lambda| <= 0.2``);
+        exact steps: 1.
+
+        Parameters
+        ----------
+        step : float
+            ``h``, s.
+        damping : float
+            Linear damping within the step ``c`` (plant damping plus the controller's
+            velocity gain in continuous time), N m s/rad.
+        inertia : float
+            ``J``, kg m^2.
+
+        Returns
+        -------
+        int
+        """
+        if not self.explicit_slip:
+            return 1
+        return math.ceil(step * (damping + self.max_slope()) / inertia / 0.2)
+
+    @classmethod
+    def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
+        """Starting parameters of a baseline fit (``fc0``: a typical friction level, N m;
+        ``vmax``: the data's largest speed, rad/s), or None when the kind is not fitted as a
+        report's baseline."""
+        return None
 
     def scaled(self, scale: float) -> FrictionModel:
         """A copy with every force parameter multiplied by ``scale`` (brake pad normal force).

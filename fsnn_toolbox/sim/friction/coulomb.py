@@ -4,12 +4,37 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
+from ..._jitcache import guard_cache
 from ...errors import param_error
+from . import stepping as S
 from .base import KERNEL_PARAM_SIZE, FrictionModel
+from .stepping import FP_DELTA, FP_FC, FP_FS, FP_FV, FP_VS, INLINE, sign
 
-__all__ = ["Coulomb"]
+__all__ = ["Coulomb", "curve", "actual", "step"]
+
+
+@nb.njit(**INLINE)
+def curve(fp, v, z):  # pragma: no cover
+    """``fc sign(v) + fv v`` (``fv`` is 0 for Coulomb; the viscous kind shares the form)."""
+    s = sign(v)
+    return s * fp[FP_FC] + fp[FP_FV] * v
+
+
+@nb.njit(**INLINE)
+def actual(fp, v, z, a):  # pragma: no cover
+    """Friction under the net applied torque ``a``: the static band at rest, else the curve."""
+    if v == 0.0:
+        return S.static_band(fp[FP_FS], a)
+    return curve(fp, v, z)
+
+
+@nb.njit(**INLINE)
+def step(fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
+    """Exact stick-slip step (:func:`~fsnn_toolbox.sim.friction.stepping.stick_slip_linear`)."""
+    S.stick_slip_linear(fp[FP_FC], fp[FP_FS], c + fp[FP_FV], J, a, dt, x, tmp)
 
 
 class Coulomb(FrictionModel):
@@ -25,6 +50,9 @@ class Coulomb(FrictionModel):
     """
 
     name = "coulomb"
+    kernel_curve = staticmethod(curve)
+    kernel_actual = staticmethod(actual)
+    kernel_step = staticmethod(step)
     param_names = ("fc", "fs")
     fit_names = ("fc",)
     _limits = {"fc": (0.0, math.inf, "a float in [0, inf) (N m)"),
@@ -72,11 +100,18 @@ class Coulomb(FrictionModel):
 
     def kernel_params(self, scale: float = 1.0) -> np.ndarray:
         p = np.zeros(KERNEL_PARAM_SIZE)
-        p[0] = scale * self._params["fc"]
-        p[1] = scale * self._params["fs"]
-        p[2] = 1.0
-        p[3] = 2.0
+        p[FP_FC] = scale * self._params["fc"]
+        p[FP_FS] = scale * self._params["fs"]
+        p[FP_VS] = 1.0
+        p[FP_DELTA] = 2.0
         return p
 
     def scaled(self, scale: float) -> Coulomb:
         return Coulomb(scale * self._params["fc"], scale * self._params["fs"])
+
+    @classmethod
+    def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
+        return {"fc": fc0}
+
+
+guard_cache(__name__, [S])

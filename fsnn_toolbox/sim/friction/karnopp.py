@@ -4,12 +4,45 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
+from ..._jitcache import guard_cache
 from ...errors import param_error
+from . import stepping as S
 from .base import KERNEL_PARAM_SIZE, FrictionModel
+from .stepping import FP_DELTA, FP_DV, FP_FC, FP_FS, FP_FV, FP_VS, INLINE, sign
 
-__all__ = ["Karnopp"]
+__all__ = ["Karnopp", "curve", "actual", "step"]
+
+
+@nb.njit(**INLINE)
+def curve(fp, v, z):  # pragma: no cover
+    """0 inside the band ``|v| < dv``, ``fc sign(v) + fv v`` outside."""
+    s = sign(v)
+    if abs(v) < fp[FP_DV]:
+        return 0.0
+    return s * fp[FP_FC] + fp[FP_FV] * v
+
+
+@nb.njit(**INLINE)
+def actual(fp, v, z, a):  # pragma: no cover
+    """The static band ``|a| <= fs`` at rest and inside ``|v| < dv``, else the curve."""
+    if v == 0.0:
+        return S.static_band(fp[FP_FS], a)
+    if abs(v) < fp[FP_DV]:
+        if abs(a) <= fp[FP_FS]:
+            return a
+    return curve(fp, v, z)
+
+
+@nb.njit(**INLINE)
+def step(fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
+    """Inside the band under ``|a| <= fs`` the body sticks; then the exact stick-slip step."""
+    v = x[1]
+    if v != 0.0 and abs(v) < fp[FP_DV] and abs(a) <= fp[FP_FS]:
+        x[1] = 0.0
+    S.stick_slip_linear(fp[FP_FC], fp[FP_FS], c + fp[FP_FV], J, a, dt, x, tmp)
 
 
 class Karnopp(FrictionModel):
@@ -32,6 +65,9 @@ class Karnopp(FrictionModel):
     """
 
     name = "karnopp"
+    kernel_curve = staticmethod(curve)
+    kernel_actual = staticmethod(actual)
+    kernel_step = staticmethod(step)
     param_names = ("fc", "fs", "fv", "dv")
     fit_names = ("fc", "fv")
     _limits = {
@@ -81,14 +117,17 @@ class Karnopp(FrictionModel):
 
     def kernel_params(self, scale: float = 1.0) -> np.ndarray:
         p = np.zeros(KERNEL_PARAM_SIZE)
-        p[0] = scale * self._params["fc"]
-        p[1] = scale * self._params["fs"]
-        p[2] = 1.0
-        p[3] = 2.0
-        p[4] = scale * self._params["fv"]
-        p[6] = self._params["dv"]
+        p[FP_FC] = scale * self._params["fc"]
+        p[FP_FS] = scale * self._params["fs"]
+        p[FP_VS] = 1.0
+        p[FP_DELTA] = 2.0
+        p[FP_FV] = scale * self._params["fv"]
+        p[FP_DV] = self._params["dv"]
         return p
 
     def scaled(self, scale: float) -> Karnopp:
         p = self._params
         return Karnopp(scale * p["fc"], scale * p["fs"], scale * p["fv"], p["dv"])
+
+
+guard_cache(__name__, [S])

@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
+from ..._jitcache import guard_cache
 from ...errors import param_error
+from . import stepping as S
 from .base import KERNEL_PARAM_SIZE, FrictionModel
+from .stepping import FP_DELTA, FP_FC, FP_FS, FP_FV, FP_SIGMA0, FP_SIGMA1, FP_VS, INLINE
 
-__all__ = ["LuGre", "LUGRE_1995"]
+__all__ = ["LuGre", "LUGRE_1995", "level", "state_rate", "curve", "step"]
 
 #: The parameter set of Canudas de Wit et al. (1995), IEEE TAC 40(3), used there with a
 #: unit mass (M = 1 kg): sigma0 = 1e5 N/m, sigma1 = sqrt(1e5) N s/m, sigma2 = 0.4 N s/m,
@@ -18,6 +22,51 @@ LUGRE_1995: dict[str, float] = {
     "sigma0": 1e5, "sigma1": math.sqrt(1e5), "sigma2": 0.4,
     "fc": 1.0, "fs": 1.5, "vs": 0.001, "mass": 1.0,
 }
+
+
+@nb.njit(**INLINE)
+def level(fp, v):  # pragma: no cover
+    """``g(v) = fc + (fs - fc) exp(-(v / vs)^2)``, N m."""
+    return fp[FP_FC] + (fp[FP_FS] - fp[FP_FC]) * math.exp(-(v / fp[FP_VS]) ** 2)
+
+
+@nb.njit(**INLINE)
+def state_rate(fp, v, z):  # pragma: no cover
+    """The bristle equation ``z' = v - sigma0 |v| z / g(v)``."""
+    g = level(fp, v)
+    return v - fp[FP_SIGMA0] * abs(v) * z / g
+
+
+@nb.njit(**INLINE)
+def curve(fp, v, z):  # pragma: no cover
+    """``F = sigma0 z + sigma1 z' + sigma2 v``."""
+    zd = state_rate(fp, v, z)
+    return fp[FP_SIGMA0] * z + fp[FP_SIGMA1] * zd + fp[FP_FV] * v
+
+
+@nb.njit(**INLINE)
+def step(fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
+    """Linearly implicit (backward) Euler of ``(v, z)`` with the bristle rate
+    ``alpha = sigma0 |v| / g(v)`` frozen over each sub-step: L-stable for the stiff ``z``."""
+    q = x[0]
+    v = x[1]
+    z = x[2]
+    s0 = fp[FP_SIGMA0]
+    s1 = fp[FP_SIGMA1]
+    d = c + s1 + fp[FP_FV]
+    h = dt / nsub
+    for _ in range(nsub):
+        g = level(fp, v)
+        al = s0 * abs(v) / g
+        den = 1.0 + h * al
+        e = s0 - s1 * al
+        v1 = (J * v + h * a - h * e * z / den) / (J + h * d + h * h * e / den)
+        z = (z + h * v1) / den
+        v = v1
+        q = q + h * v1
+    x[0] = q
+    x[1] = v
+    x[2] = z
 
 
 class LuGre(FrictionModel):
@@ -45,6 +94,11 @@ class LuGre(FrictionModel):
     """
 
     name = "lugre"
+    n_states = 1
+    presets = {"canudas_de_wit_1995": {k: v for k, v in LUGRE_1995.items() if k != "mass"}}
+    kernel_curve = staticmethod(curve)
+    kernel_step = staticmethod(step)
+    kernel_state_rate = staticmethod(state_rate)
     param_names = ("sigma0", "sigma1", "sigma2", "fc", "fs", "vs")
     fit_names = ("fc", "fs", "vs", "sigma2")
     _limits = {
@@ -84,16 +138,23 @@ class LuGre(FrictionModel):
     def kernel_params(self, scale: float = 1.0) -> np.ndarray:
         p = np.zeros(KERNEL_PARAM_SIZE)
         q = self._params
-        p[0] = scale * q["fc"]
-        p[1] = scale * q["fs"]
-        p[2] = q["vs"]
-        p[3] = 2.0
-        p[4] = scale * q["sigma2"]
-        p[7] = scale * q["sigma0"]
-        p[8] = scale * q["sigma1"]
+        p[FP_FC] = scale * q["fc"]
+        p[FP_FS] = scale * q["fs"]
+        p[FP_VS] = q["vs"]
+        p[FP_DELTA] = 2.0
+        p[FP_FV] = scale * q["sigma2"]
+        p[FP_SIGMA0] = scale * q["sigma0"]
+        p[FP_SIGMA1] = scale * q["sigma1"]
         return p
+
+    def auto_substeps(self, step: float, damping: float, inertia: float) -> int:
+        """``ceil(h sqrt(sigma0 / J) / 0.05)``: the bristle's natural frequency resolved."""
+        return math.ceil(step * math.sqrt(self._params["sigma0"] / inertia) / 0.05)
 
     def scaled(self, scale: float) -> LuGre:
         q = self._params
         return LuGre(scale * q["sigma0"], scale * q["sigma1"], scale * q["sigma2"],
                      scale * q["fc"], scale * q["fs"], q["vs"])
+
+
+guard_cache(__name__, [S])

@@ -4,12 +4,56 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
+from ..._jitcache import guard_cache
 from ...errors import param_error
+from . import stepping as S
+from . import stribeck as _stribeck
 from .base import KERNEL_PARAM_SIZE, FrictionModel
+from .stepping import FP_DELTA, FP_FC, FP_FS, FP_FV, FP_VS, FP_VT, INLINE, sign
+from .stribeck import stribeck_level
 
-__all__ = ["TanhCoulomb", "TanhStribeck"]
+__all__ = ["TanhCoulomb", "TanhStribeck", "tanh_slip", "tanh_curve", "tanh_step",
+           "tanh_stribeck_slip", "tanh_stribeck_curve", "tanh_stribeck_step"]
+
+
+@nb.njit(**INLINE)
+def tanh_slip(fp, s, v):  # pragma: no cover
+    """``fc tanh(v / vt) + fv v`` (``s`` unused: the curve is smooth)."""
+    return fp[FP_FC] * math.tanh(v / fp[FP_VT]) + fp[FP_FV] * v
+
+
+@nb.njit(**INLINE)
+def tanh_curve(fp, v, z):  # pragma: no cover
+    """The curve of :class:`TanhCoulomb`."""
+    return tanh_slip(fp, sign(v), v)
+
+
+@nb.njit(**INLINE)
+def tanh_step(fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
+    """RK4 sub-steps (no static band)."""
+    S.rk4_slip_step(tanh_slip, fp, fp[FP_FS], False, J, c, a, dt, nsub, x, tmp)
+
+
+@nb.njit(**INLINE)
+def tanh_stribeck_slip(fp, s, v):  # pragma: no cover
+    """``g(v) tanh(v / vt) + fv v`` with the Stribeck level ``g``."""
+    g = stribeck_level(fp, v)
+    return g * math.tanh(v / fp[FP_VT]) + fp[FP_FV] * v
+
+
+@nb.njit(**INLINE)
+def tanh_stribeck_curve(fp, v, z):  # pragma: no cover
+    """The curve of :class:`TanhStribeck`."""
+    return tanh_stribeck_slip(fp, sign(v), v)
+
+
+@nb.njit(**INLINE)
+def tanh_stribeck_step(fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
+    """RK4 sub-steps (no static band)."""
+    S.rk4_slip_step(tanh_stribeck_slip, fp, fp[FP_FS], False, J, c, a, dt, nsub, x, tmp)
 
 
 class TanhCoulomb(FrictionModel):
@@ -29,6 +73,10 @@ class TanhCoulomb(FrictionModel):
     param_names = ("fc", "vt", "fv")
     fit_names = ("fc", "vt", "fv")
     smooth = True
+    explicit_slip = True
+    slope_formula = "Fc / v_t + fv"
+    kernel_curve = staticmethod(tanh_curve)
+    kernel_step = staticmethod(tanh_step)
     _limits = {
         "fc": (0.0, math.inf, "a float in [0, inf) (N m)"),
         "vt": (0.0, math.inf, "a float in (0, inf) (rad/s)"),
@@ -44,17 +92,25 @@ class TanhCoulomb(FrictionModel):
 
     def kernel_params(self, scale: float = 1.0) -> np.ndarray:
         p = np.zeros(KERNEL_PARAM_SIZE)
-        p[0] = scale * self._params["fc"]
-        p[1] = scale * self._params["fc"]
-        p[2] = 1.0
-        p[3] = 2.0
-        p[4] = scale * self._params["fv"]
-        p[5] = self._params["vt"]
+        p[FP_FC] = scale * self._params["fc"]
+        p[FP_FS] = scale * self._params["fc"]
+        p[FP_VS] = 1.0
+        p[FP_DELTA] = 2.0
+        p[FP_FV] = scale * self._params["fv"]
+        p[FP_VT] = self._params["vt"]
         return p
 
     def scaled(self, scale: float) -> TanhCoulomb:
         p = self._params
         return TanhCoulomb(scale * p["fc"], p["vt"], scale * p["fv"])
+
+    def max_slope(self) -> float:
+        p = self._params
+        return float(p["fc"] / p["vt"] + p["fv"])
+
+    @classmethod
+    def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
+        return {"fc": fc0, "vt": 0.01 * vmax, "fv": 0.0}
 
 
 class TanhStribeck(FrictionModel):
@@ -80,6 +136,10 @@ class TanhStribeck(FrictionModel):
     param_names = ("fc", "fs", "vs", "vt", "fv", "delta")
     fit_names = ("fc", "fs", "vs", "fv")
     smooth = True
+    explicit_slip = True
+    slope_formula = "Fs / v_t + |Fs - Fc| delta / v_s + fv"
+    kernel_curve = staticmethod(tanh_stribeck_curve)
+    kernel_step = staticmethod(tanh_stribeck_step)
     _limits = {
         "fc": (0.0, math.inf, "a float in [0, inf) (N m)"),
         "fs": (0.0, math.inf, "a float in [0, inf) (N m) and >= fc"),
@@ -106,14 +166,26 @@ class TanhStribeck(FrictionModel):
     def kernel_params(self, scale: float = 1.0) -> np.ndarray:
         p = np.zeros(KERNEL_PARAM_SIZE)
         q = self._params
-        p[0] = scale * q["fc"]
-        p[1] = scale * q["fs"]
-        p[2] = q["vs"]
-        p[3] = q["delta"]
-        p[4] = scale * q["fv"]
-        p[5] = q["vt"]
+        p[FP_FC] = scale * q["fc"]
+        p[FP_FS] = scale * q["fs"]
+        p[FP_VS] = q["vs"]
+        p[FP_DELTA] = q["delta"]
+        p[FP_FV] = scale * q["fv"]
+        p[FP_VT] = q["vt"]
         return p
+
+    def max_slope(self) -> float:
+        p = self._params
+        return float(p["fs"] / p["vt"] + abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p["fv"])
+
+    @classmethod
+    def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
+        return {"fc": fc0, "fs": 1.3 * fc0, "vs": 0.05 * vmax, "vt": 0.005 * vmax,
+                "fv": 0.0, "delta": 2.0}
 
     def scaled(self, scale: float) -> TanhStribeck:
         q = self._params
         return TanhStribeck(scale * q["fc"], scale * q["fs"], q["vs"], q["vt"], scale * q["fv"], q["delta"])
+
+
+guard_cache(__name__, [S, _stribeck])

@@ -4,12 +4,52 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 
+from ..._jitcache import guard_cache
 from ...errors import param_error
+from . import stepping as S
 from .base import KERNEL_PARAM_SIZE, FrictionModel
+from .stepping import FP_DELTA, FP_FC, FP_FS, FP_FV, FP_VS, INLINE, sign
 
-__all__ = ["Stribeck"]
+__all__ = ["Stribeck", "stribeck_level", "slip", "curve", "actual", "step"]
+
+
+@nb.njit(**INLINE)
+def stribeck_level(fp, v):  # pragma: no cover
+    """``g(v) = fc + (fs - fc) exp(-(|v| / vs)^delta)``, N m."""
+    return fp[FP_FC] + (fp[FP_FS] - fp[FP_FC]) * math.exp(-(abs(v) / fp[FP_VS]) ** fp[FP_DELTA])
+
+
+@nb.njit(**INLINE)
+def slip(fp, s, v):  # pragma: no cover
+    """Kinetic friction in slip with direction ``s``: ``s g(v) + fv v``."""
+    g = stribeck_level(fp, v)
+    return s * g + fp[FP_FV] * v
+
+
+@nb.njit(**INLINE)
+def curve(fp, v, z):  # pragma: no cover
+    """``g(v) sign(v) + fv v``, 0 at rest."""
+    s = sign(v)
+    if s == 0.0:
+        return 0.0
+    return slip(fp, s, v)
+
+
+@nb.njit(**INLINE)
+def actual(fp, v, z, a):  # pragma: no cover
+    """The static band ``|a| <= fs`` at rest, else the curve."""
+    if v == 0.0:
+        return S.static_band(fp[FP_FS], a)
+    return curve(fp, v, z)
+
+
+@nb.njit(**INLINE)
+def step(fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
+    """RK4 sub-steps of the slip, the stop located by bisection, sticking while ``|a| <= fs``."""
+    S.rk4_slip_step(slip, fp, fp[FP_FS], True, J, c, a, dt, nsub, x, tmp)
 
 
 class Stribeck(FrictionModel):
@@ -30,6 +70,11 @@ class Stribeck(FrictionModel):
     """
 
     name = "stribeck"
+    explicit_slip = True
+    slope_formula = "|Fs - Fc| delta / v_s + fv"
+    kernel_curve = staticmethod(curve)
+    kernel_actual = staticmethod(actual)
+    kernel_step = staticmethod(step)
     param_names = ("fc", "fs", "vs", "fv", "delta")
     fit_names = ("fc", "fs", "vs", "fv")
     _limits = {
@@ -59,13 +104,24 @@ class Stribeck(FrictionModel):
 
     def kernel_params(self, scale: float = 1.0) -> np.ndarray:
         p = np.zeros(KERNEL_PARAM_SIZE)
-        p[0] = scale * self._params["fc"]
-        p[1] = scale * self._params["fs"]
-        p[2] = self._params["vs"]
-        p[3] = self._params["delta"]
-        p[4] = scale * self._params["fv"]
+        p[FP_FC] = scale * self._params["fc"]
+        p[FP_FS] = scale * self._params["fs"]
+        p[FP_VS] = self._params["vs"]
+        p[FP_DELTA] = self._params["delta"]
+        p[FP_FV] = scale * self._params["fv"]
         return p
 
     def scaled(self, scale: float) -> Stribeck:
         p = self._params
         return Stribeck(scale * p["fc"], scale * p["fs"], p["vs"], scale * p["fv"], p["delta"])
+
+    def max_slope(self) -> float:
+        p = self._params
+        return abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p["fv"]
+
+    @classmethod
+    def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
+        return {"fc": fc0, "fs": 1.3 * fc0, "vs": 0.05 * vmax, "fv": 0.0, "delta": 2.0}
+
+
+guard_cache(__name__, [S])
