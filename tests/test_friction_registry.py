@@ -99,15 +99,13 @@ _NEW_KIND = """
     for mode in ("continuous", "rk4"):
         res = simulate(sc.with_overrides({{"time.mode": mode}}))
         runs[mode] = res
-        out[mode] = {{"t": res.log["t"].tolist(), "q": res.log["q"].tolist(),
-                     "q_dot": res.log["q_dot"].tolist(), "friction": res.log["friction"].tolist()}}
+        out[mode] = {{k: res[k].tolist() for k in ("t", "q", "q_dot", "friction")}}
     # the model's own numpy curve at the logged speeds (an independent evaluation)
-    v = runs["continuous"].log["q_dot"].to_numpy()
+    v = runs["continuous"]["q_dot"]
     out["curve"] = sc.plant.friction_torque(v).tolist()
     # round trip through the scenario file form gives the same run
     sc2 = scenario_from_dict(sc.to_dict())
-    out["round_trip"] = bool(np.array_equal(simulate(sc2).log.to_numpy(),
-                                            runs["continuous"].log.to_numpy()))
+    out["round_trip"] = bool(np.array_equal(simulate(sc2).signals, runs["continuous"].signals))
     # fitted as a report's baseline, from samples of a known curve
     vv = np.linspace(-1.0, 1.0, 301)
     true = FRICTION_MODELS["exp_coulomb"](fc=2.0, vc=0.1, fv=0.3)

@@ -42,6 +42,7 @@ from ..errors import ConfigError, ModelFileError, ParameterError, param_error
 from ..model.basis import FourierBasis
 from ..model.fsnn import FSNNRegressor
 from ..model.modelfile import SavedModel, load_model
+from ..sim.controllers import CONTROLLER_KIND_SPECS
 
 __all__ = [
     "ExportResult",
@@ -55,8 +56,9 @@ __all__ = [
 
 #: online weight laws: name -> the WeightLaw parameter it needs (None: plain eq. 28)
 ONLINE_LAWS: dict[str, str | None] = dict(LAW_PARAMETERS)
-#: controller kinds that can be exported
-SUPPORTED_CONTROLLERS = ("pd", "inverse_dynamics", "pd_fsnn")
+#: controller kinds that can be exported (registered ``exportable``:
+#: :class:`fsnn_toolbox.sim.controllers.ControllerKind`)
+SUPPORTED_CONTROLLERS = tuple(n for n, k in CONTROLLER_KIND_SPECS.items() if k.exportable)
 
 _C_KEYWORDS = frozenset(
     "auto break case char const continue default do double else enum extern float for goto if "

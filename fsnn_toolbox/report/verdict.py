@@ -32,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from .._repr import short_repr
+from ..sim.controllers import CONTROLLER_KIND_SPECS
 
 __all__ = ["VerdictRow", "identification_rows", "closed_loop_rows", "weights_converged_of",
            "slip_mask", "whiteness_row", "independence_row", "stick_band_row", "low_speed_row",
@@ -484,7 +485,7 @@ def closed_loop_rows(runs: list[Any], gains: Any, recipe: Any) -> list[VerdictRo
         if not ok:
             rows.append(_row(sec, f"{r.label}: simulation", math.nan, 1.0, "", ">=",
                              f"the run did not finish: status {r.result.status}"))
-        if r.kind not in ("pd_fsnn", "regressor"):
+        if not CONTROLLER_KIND_SPECS[r.kind].adapts:  # the kind's fact (as Controller.is_adaptive)
             continue
         conv, settle, reported = weights_converged_of(r.result.summary)
         if not reported:

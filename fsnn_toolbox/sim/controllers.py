@@ -37,7 +37,7 @@ weights) and can run ``frozen`` (adaptation off: a fixed feed-forward).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -46,17 +46,123 @@ import numpy as np
 from ..errors import ConfigError, param_error
 from ..model.basis import DEFAULT_PERIOD_FRACTION, FourierBasis
 
-__all__ = ["Controller", "CONTROLLER_KINDS", "FSNN_INPUTS", "FSNN_KINDS", "INTEGRAL_KINDS"]
+__all__ = ["Controller", "ControllerKind", "CONTROLLER_KINDS", "CONTROLLER_KIND_SPECS", "FSNN_INPUTS",
+           "FSNN_KINDS", "INTEGRAL_KINDS", "register_controller"]
 
+
+@dataclass(frozen=True)
+class ControllerKind:
+    """A registered controller kind: its kernel code and the facts the simulator, the
+    r-loop figures, the exporter and the report ask about it (one place, not name lists).
+
+    Attributes
+    ----------
+    name : str
+        As in scenario files (``controller.kind``).
+    code : int
+        The kernel's ``ckind`` (:data:`fsnn_toolbox.sim.layout.CK_NAMES` names them).
+    fsnn : bool
+        Has an FSNN (``W^T phi(x)``, adapted unless frozen).
+    regressor : bool
+        Adapts the parameter vector ``theta`` of a regressor (``Gamma`` gains).
+    integral : {"never", "always", "ki"}
+        Integral action: never, always (``pid``), or with ``ki > 0`` (the cascades).
+    r_loop : bool
+        ``tau = ... + K_v r`` with the partial inverse dynamics' mismatch defined
+        (:func:`fsnn_toolbox.sim.rloop.model_mismatch`).
+    exportable : bool
+        :func:`fsnn_toolbox.export.export_controller_c` writes its law as C.
+    velocity_gain : callable
+        ``(controller, J) -> k``: the a-priori velocity-feedback gain inside ``tau``
+        (N m s/rad; the ``k`` of the exact plant step, the sub-step counts and the sampled
+        loop factor).  The kernel's ``control_law`` returns the same ``k`` at each instant
+        (for ``regressor`` from the current ``theta_J``; the a-priori value takes the larger
+        of ``theta0[0]`` and ``J``, where the estimate converges to).
+    stiffness : callable
+        ``controller -> K``: the position stiffness of the linearised loop (N m/rad).
+    """
+
+    name: str
+    code: int
+    velocity_gain: Callable[[Controller, float], float]
+    stiffness: Callable[[Controller], float]
+    fsnn: bool = False
+    regressor: bool = False
+    integral: str = "never"
+    r_loop: bool = False
+    exportable: bool = False
+
+    @property
+    def adapts(self) -> bool:
+        """The kind adapts weights or parameters online (FSNN or regressor; a controller of
+        it may still be frozen: :attr:`Controller.is_adaptive`)."""
+        return self.fsnn or self.regressor
+
+
+#: controller kind name -> its :class:`ControllerKind`
+CONTROLLER_KIND_SPECS: dict[str, ControllerKind] = {}
 #: controller kind -> kernel code
-CONTROLLER_KINDS: dict[str, int] = {
-    "open_loop": 0, "pd": 1, "inverse_dynamics": 2, "pd_fsnn": 3, "regressor": 4,
-    "exact": 5, "spring": 6, "cascade": 7, "cascade_fsnn": 8, "pid": 9,
-}
+CONTROLLER_KINDS: dict[str, int] = {}
+
+
+def register_controller(kind: ControllerKind) -> ControllerKind:
+    """Register a controller kind (its code must be one the kernel's ``control_law``
+    implements: :data:`fsnn_toolbox.sim.layout.CK_NAMES`).
+
+    Parameters
+    ----------
+    kind : ControllerKind
+
+    Returns
+    -------
+    ControllerKind
+    """
+    if kind.name in CONTROLLER_KIND_SPECS or kind.code in CONTROLLER_KINDS.values():
+        raise TypeError(f"controller kind {kind.name!r} (code {kind.code}) is taken")
+    if kind.integral not in ("never", "always", "ki"):
+        raise TypeError(f"controller kind {kind.name!r}: integral must be never, always or ki")
+    CONTROLLER_KIND_SPECS[kind.name] = kind
+    CONTROLLER_KINDS[kind.name] = kind.code
+    return kind
+
+
+def _kv(c: Controller, J: float) -> float:
+    return c.kv
+
+
+def _id_gain(c: Controller, J: float) -> float:
+    jh = J if c.inertia_estimate is None else c.inertia_estimate
+    return c.kv + jh * c.lam
+
+
+def _kv_lam(c: Controller) -> float:
+    return c.kv * c.lam
+
+
+for _k in (
+    # open loop: tau = 0; the a-priori gain keeps kv (a conservative sub-step count; the
+    # kernel's k is 0)
+    ControllerKind("open_loop", 0, _kv, lambda c: 0.0),
+    ControllerKind("pd", 1, _kv, _kv_lam, r_loop=True, exportable=True),
+    ControllerKind("inverse_dynamics", 2, _id_gain, _kv_lam, r_loop=True, exportable=True),
+    ControllerKind("pd_fsnn", 3, _id_gain, _kv_lam, fsnn=True, r_loop=True, exportable=True),
+    ControllerKind("regressor", 4, lambda c, J: c.kv + max(c.theta0[0], J) * c.lam, _kv_lam,
+                   regressor=True),
+    ControllerKind("exact", 5, lambda c, J: c.kv + J * c.lam, _kv_lam, r_loop=True),
+    ControllerKind("spring", 6, lambda c, J: c.kd, lambda c: c.kp),
+    ControllerKind("cascade", 7, lambda c, J: c.gain * c.kv, lambda c: c.gain * c.kv * c.kp,
+                   integral="ki"),
+    ControllerKind("cascade_fsnn", 8, lambda c, J: c.gain * c.kv, lambda c: c.gain * c.kv * c.kp,
+                   fsnn=True, integral="ki"),
+    ControllerKind("pid", 9, lambda c, J: c.kd, lambda c: c.kp, integral="always"),
+):
+    register_controller(_k)
+
 #: controller kinds that can have integral action (``pid`` always; the cascades with ``ki``)
-INTEGRAL_KINDS = ("pid", "cascade", "cascade_fsnn")
+INTEGRAL_KINDS = (tuple(n for n, k in CONTROLLER_KIND_SPECS.items() if k.integral == "always")
+                  + tuple(n for n, k in CONTROLLER_KIND_SPECS.items() if k.integral == "ki"))
 #: controller kinds with an FSNN
-FSNN_KINDS = ("pd_fsnn", "cascade_fsnn")
+FSNN_KINDS = tuple(n for n, k in CONTROLLER_KIND_SPECS.items() if k.fsnn)
 #: FSNN input signal -> kernel code
 FSNN_INPUTS: dict[str, int] = {
     "q": 0, "q_dot": 1, "q_d": 2, "q_d_dot": 3, "q_d_ddot": 4, "e": 5, "e_dot": 6, "r": 7,
@@ -194,19 +300,45 @@ class Controller:
         object.__setattr__(self, "theta0", th)
 
     @property
+    def spec(self) -> ControllerKind:
+        """The registered kind (:class:`ControllerKind`)."""
+        return CONTROLLER_KIND_SPECS[self.kind]
+
+    @property
     def is_adaptive(self) -> bool:
         """True for the FSNN controllers (unless frozen) and ``regressor``."""
-        return (self.kind in FSNN_KINDS and not self.frozen) or self.kind == "regressor"
+        return self.spec.adapts and not (self.spec.fsnn and self.frozen)
 
     @property
     def has_integral(self) -> bool:
         """True for ``pid`` and for a cascade with a PI velocity loop (``ki > 0``)."""
-        return self.kind == "pid" or (self.kind in ("cascade", "cascade_fsnn") and self.ki > 0)
+        i = self.spec.integral
+        return i == "always" or (i == "ki" and self.ki > 0)
 
     @property
     def has_fsnn(self) -> bool:
         """True for ``pd_fsnn`` and ``cascade_fsnn``."""
-        return self.kind in FSNN_KINDS
+        return self.spec.fsnn
+
+    def velocity_gain(self, inertia: float) -> float:
+        """The a-priori velocity-feedback gain ``k`` inside ``tau``, N m s/rad (see
+        :attr:`ControllerKind.velocity_gain`).
+
+        Parameters
+        ----------
+        inertia : float
+            The plant's ``J``, kg m^2 (where an estimate is None).
+
+        Returns
+        -------
+        float
+        """
+        return float(self.spec.velocity_gain(self, inertia))
+
+    def stiffness(self) -> float:
+        """The position stiffness of the linearised loop, N m/rad (``K_v lam``; ``kp`` for
+        ``spring`` and ``pid``; ``gain kv kp`` for the cascades; 0 in open loop)."""
+        return float(self.spec.stiffness(self))
 
     def build_basis(self, reference_bounds: Sequence[tuple[float, float]]) -> FourierBasis | None:
         """The FSNN basis (``None`` unless an FSNN controller).

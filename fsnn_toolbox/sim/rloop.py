@@ -23,10 +23,13 @@ from typing import Any
 import numpy as np
 from numba.extending import register_jitable
 
+from .controllers import CONTROLLER_KIND_SPECS
+
 __all__ = ["MISMATCH_KINDS", "model_mismatch", "torque_error", "realised_torque_error"]
 
-#: controller kinds whose r-loop torque error is defined here (the others: NaN)
-MISMATCH_KINDS = ("pd", "inverse_dynamics", "pd_fsnn", "exact")
+#: controller kinds whose r-loop torque error is defined here (the others: NaN): those
+#: registered with ``r_loop`` (:class:`fsnn_toolbox.sim.controllers.ControllerKind`)
+MISMATCH_KINDS = tuple(n for n, k in CONTROLLER_KIND_SPECS.items() if k.r_loop)
 
 
 def model_mismatch(scenario: Any) -> tuple[float, float]:

@@ -58,13 +58,7 @@ def sampled_loop_factor(scenario: Scenario) -> float | None:
     tb = scenario.time
     if tb.mode != "sampled" or tb.sample_period is None:
         return None
-    c = scenario.controller
-    jh = scenario.plant.inertia if c.inertia_estimate is None else c.inertia_estimate
-    k = c.kv + (0.0 if c.kind in ("pd", "open_loop", "spring") else jh * c.lam)
-    if c.kind in ("spring", "pid"):
-        k = c.kd
-    if c.kind in ("cascade", "cascade_fsnn"):
-        k = c.gain * c.kv
+    k = scenario.controller.velocity_gain(scenario.plant.inertia)
     return (k + scenario.plant.damping) * tb.sample_period / scenario.plant.inertia
 
 
@@ -169,11 +163,7 @@ def rk4_eigenvalue(sc: Scenario, k_gain: float, adapt_stiffness: float = 0.0) ->
     """
     J = sc.plant.inertia
     slope, how = _smooth_friction_slope(sc)
-    c = sc.controller
-    if c.kind in ("cascade", "cascade_fsnn"):
-        stiff = c.gain * c.kv * c.kp
-    else:
-        stiff = c.kp if c.kind == "spring" else (0.0 if c.kind == "open_loop" else c.kv * c.lam)
+    stiff = sc.controller.stiffness()
     a = (k_gain + sc.plant.damping + slope) / J
     b = (stiff + adapt_stiffness) / J
     disc = a * a - 4 * b
@@ -283,7 +273,7 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     lawp = np.array([law.sigma, law.kappa, law.w_max, law.dead_zone])  # LAW_NAMES
     basis = ctrl.build_basis(sc.reference.bounds())
     learning: LearningGain | None = None
-    if ckind in (L.CK_PD_FSNN, L.CK_CASCADE_FSNN):
+    if ctrl.has_fsnn:
         assert basis is not None
         nw = basis.n_neurons
         w0 = np.zeros(nw) if ctrl.initial_weights is None else np.array(ctrl.initial_weights, dtype=float)
@@ -296,7 +286,7 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
             t_learn = law.learning_period or (tb.sample_period if tb.mode == "sampled" else None)
             learning = law.resolve(basis.sup_phi_norm_sq, float(t_learn or tb.log_interval), float(cp[L.CP_KV] + cp[L.CP_B_HAT]))
             gains = np.full(nw, learning.adaptation_gain)
-    elif ckind == L.CK_REGRESSOR:
+    elif ctrl.spec.regressor:
         gains = np.array(law.regressor_gains, dtype=float)
         w0 = np.array(ctrl.theta0, dtype=float)
         learning = LearningGain(float("nan"), float("nan"), float("nan"), float("nan"), float("nan"),
@@ -306,21 +296,12 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     else:
         gains = np.zeros(0)
         w0 = np.zeros(0)
-    # the controller's velocity-feedback gain (the k of the exact step)
-    kv, lam = cp[L.CP_KV], cp[L.CP_LAM]
-    k_gain = float(kv + (cp[L.CP_J_HAT] * lam if ckind in (L.CK_INVERSE_DYNAMICS, L.CK_PD_FSNN, L.CK_EXACT) else 0.0))
-    if ckind == L.CK_EXACT:
-        k_gain = float(kv + pl.inertia * lam)
-    if ckind == L.CK_REGRESSOR:
-        k_gain = float(kv + max(ctrl.theta0[0], pl.inertia) * lam)
-    if ckind in (L.CK_SPRING, L.CK_PID):
-        k_gain = float(cp[L.CP_KD])
-    if ckind in (L.CK_CASCADE, L.CK_CASCADE_FSNN):
-        k_gain = float(kv)
+    # the controller's velocity-feedback gain (the k of the exact step; its kind's formula)
+    k_gain = ctrl.velocity_gain(pl.inertia)
     rk4_text = ""
     rk4_lam = 0.0
     if tb.mode == "rk4":
-        stiffness = learning.adaptation_gain * basis.sup_phi_norm_sq if (ckind in (L.CK_PD_FSNN, L.CK_CASCADE_FSNN) and basis and learning) else 0.0
+        stiffness = learning.adaptation_gain * basis.sup_phi_norm_sq if (ctrl.has_fsnn and basis and learning) else 0.0
         nsub, rk4_lam, rk4_text = _rk4_substeps(sc, k_gain, stiffness)
     else:
         nsub = tb.substeps or _auto_substeps(sc, k_gain)
