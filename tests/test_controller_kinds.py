@@ -99,3 +99,12 @@ def test_the_neuron_steps_guard_counts_every_fsnn_controller(monkeypatch: pytest
         with pytest.raises(ResourceLimitError, match="neuron-steps"):
             check_run_size([_scenario(kind)])
     check_run_size([_scenario("cascade")])  # no FSNN: no neuron count
+
+
+def test_the_loops_scratch_block_is_named_without_overlap() -> None:
+    spans = sorted([(L.SCR_RS, 3), (L.SCR_DS, 3), (L.SCR_COUT, L.N_CL), (L.SCR_X, 3),
+                    (L.SCR_CL, L.N_CL), (L.SCR_XI, 1)])
+    for (a, n), (b, _) in zip(spans, spans[1:]):
+        assert a + n <= b
+    assert spans[-1][0] + spans[-1][1] <= L.N_SCR_FIXED
+    assert K.scratch_size.py_func(4, 3, 2) == 4 + 3 + 2 + L.N_SCR_FIXED + 5 * 3 + L.SCR_TMP

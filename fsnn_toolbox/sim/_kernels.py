@@ -637,20 +637,20 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
     o += max(nw, 1)
     xin = scratch[o:o + max(xsel.shape[0], 1)]
     o += max(xsel.shape[0], 1)
-    rs = scratch[o:o + 3]
-    ds = scratch[o + 3:o + 6]
-    cout = scratch[o + 6:o + 6 + L.N_CL]
-    x = scratch[o + 15:o + 18]
-    cl = scratch[o + 18:o + 18 + L.N_CL]
-    xi = scratch[o + 25:o + 26]
-    o += 26
+    rs = scratch[o + L.SCR_RS:o + L.SCR_RS + 3]
+    ds = scratch[o + L.SCR_DS:o + L.SCR_DS + 3]
+    cout = scratch[o + L.SCR_COUT:o + L.SCR_COUT + L.N_CL]
+    x = scratch[o + L.SCR_X:o + L.SCR_X + 3]
+    cl = scratch[o + L.SCR_CL:o + L.SCR_CL + L.N_CL]
+    xi = scratch[o + L.SCR_XI:o + L.SCR_XI + 1]
+    o += L.N_SCR_FIXED
     w1 = scratch[o:o + nw]
     k1 = scratch[o + nw:o + 2 * nw]
     k2 = scratch[o + 2 * nw:o + 3 * nw]
     k3 = scratch[o + 3 * nw:o + 4 * nw]
     k4 = scratch[o + 4 * nw:o + 5 * nw]
     # the plant step's output and its memo of the full step's exponentials (_lin_advance)
-    tmp = scratch[o + 5 * nw:o + 5 * nw + 5]
+    tmp = scratch[o + 5 * nw:o + 5 * nw + L.SCR_TMP]
     # a chunk [start, stop) of the run; the state, weights, accumulators and scratch carry
     # over between chunks, which start at multiples of the sample period
     start = tb[L.TB_START] if tb.shape[0] > L.TB_STOP else 0
@@ -817,7 +817,7 @@ def _loop_core(pp, fkind, fp, rkind, rp, dkind, dp, ckind, cp, lawp, gains, xsel
 @nb.njit(**_JIT)
 def scratch_size(work_size, nw, n_inputs):  # pragma: no cover
     """Length of the ``scratch`` array of :func:`_loop_core`."""
-    return max(work_size, 1) + max(nw, 1) + max(n_inputs, 1) + 26 + 5 * nw + 5
+    return max(work_size, 1) + max(nw, 1) + max(n_inputs, 1) + L.N_SCR_FIXED + 5 * nw + L.SCR_TMP
 
 
 @nb.njit(**_JIT)

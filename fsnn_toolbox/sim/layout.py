@@ -223,6 +223,20 @@ CL_E_DOT = 6
 CL_NAMES = ("tau", "tau_pd", "tau_ad", "k", "r", "e", "e_dot")
 N_CL = len(CL_NAMES)
 
+# ------------------------------------------------------------------ scratch: the loop's work
+# The closed loop's ``scratch`` array (sim._kernels._loop_core, scratch_size): the basis work
+# (its size), the features ``phi`` (nw, at least 1) and the FSNN inputs (at least 1), then
+# this fixed block (offsets from its start), then five weight-sized RK4 stages and the plant
+# step's output with its memo (SCR_TMP).
+SCR_RS = 0          # q_d, q_d', q_d'' (3)
+SCR_DS = 3          # d, d', d'' (3)
+SCR_COUT = 6        # control_law's output this instant (N_CL)
+SCR_X = 15          # the plant state q, q', z (3)
+SCR_CL = 18         # the controller output held over the step (N_CL)
+SCR_XI = 25         # the integrator state (1)
+N_SCR_FIXED = 26
+SCR_TMP = 5         # the plant step's output and its memo of the exponentials
+
 
 def fields(array: Iterable[float], names: tuple[str, ...]) -> dict[str, float]:
     """A packed array as a dict by name (for reading and messages, not for hot loops).
