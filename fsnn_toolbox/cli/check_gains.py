@@ -19,12 +19,17 @@ DESCRIPTION = (
     "when every check passes, 3 when one fails, 2 on bad input."
 )
 
-#: magnitudes accepted for every numeric option (SI units)
-_MIN_MAGNITUDE, _MAX_MAGNITUDE = 1e-9, 1e9
-_MAX_POLE_RATIO = 1e9
-
-
 _float = finite_float  # every numeric option: a finite number
+
+
+def _option(name: str) -> str:
+    """The option of an argument's name (``lam`` -> ``--lambda``)."""
+    return "--lambda" if name == "lam" else "--" + name.replace("_", "-")
+
+
+def _loop_option(field: str) -> str:
+    """The option of a LoopDescription field (``w_bound`` and ``w_max`` are ``--w-max``)."""
+    return "--w-max" if field == "w_bound" else _option(field)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -107,6 +112,8 @@ def run(args: argparse.Namespace) -> int:
         return run_cascade(args)
     if args.lam is None:
         raise ConfigError("--lambda is required (for --controller pd_fsnn)")
+    from ..design.loop import LoopDescription, in_analysable_range
+
     positive = ("inertia", "kv", "lam", "e_max", "sigma", "kappa", "dead_zone",
                 "adaptation_gain", "sample_time", "phi_norm_sq", "torque_limit")
     non_negative = ("eps_bound", "w_max", "damping", "disturbance_bound", "reference_velocity_max",
@@ -116,35 +123,22 @@ def run(args: argparse.Namespace) -> int:
         if v is None:
             continue
         if (name in positive and not v > 0) or (name in non_negative and not v >= 0):
-            opt = "--lambda" if name == "lam" else "--" + name.replace("_", "-")
-            raise ConfigError(f"{opt} must be {'> 0' if name in positive else '>= 0'}, "
+            raise ConfigError(f"{_option(name)} must be {'> 0' if name in positive else '>= 0'}, "
                               f"got {v!r}")
-        if v != 0 and not _MIN_MAGNITUDE <= v <= _MAX_MAGNITUDE:
-            # products and squares of such values underflow or overflow in the bounds, poles
-            # and certificate: refused rather than answered with nonsense or a traceback
-            opt = "--lambda" if name == "lam" else "--" + name.replace("_", "-")
-            raise ConfigError(f"{opt} = {v!r} is outside [{_MIN_MAGNITUDE:g}, {_MAX_MAGNITUDE:g}] "
-                              "(SI units); a value this extreme is a unit slip")
-
-    # the error loop's poles (K_v + B)/J and lambda: the step response, the numerical L1
-    # norms and the certificate need them within a few decades of each other
-    p1 = (args.kv + args.damping) / args.inertia
-    ratio = max(p1, args.lam) / min(p1, args.lam)
-    if ratio > _MAX_POLE_RATIO:
-        raise ConfigError(f"the error loop's poles (K_v + B)/J = {p1:.3g} 1/s and lambda = {args.lam:.3g} 1/s "
-                          f"are {ratio:.3g} times apart (more than {_MAX_POLE_RATIO:g}): too stiff to "
-                          "analyse; check the units of --inertia, --kv and --lambda")
-    attr = LAW_PARAMETERS[args.law]
-    if attr in ("sigma", "kappa"):   # the laws whose bound needs W_B
-        opt = "--" + attr
-        if getattr(args, attr) is None or not getattr(args, attr) > 0:
-            raise ConfigError(f"--law {args.law} needs {opt} > 0")
-        if args.w_max is None and not from_model:
-            raise ConfigError(f"--law {args.law} needs --w-max (the bound W_B on the ideal "
-                              "weights' norm) or --model")
-    projection = attr == "w_max"
-    if projection and (args.w_max is None or not args.w_max > 0):
-        raise ConfigError("--law projection needs --w-max > 0 (the projection radius M)")
+        # every option's range (the loop's again with the loop's other rules below)
+        in_analysable_range(name, v, _option(name))
+    projection = LAW_PARAMETERS[args.law] == "w_max"
+    law_w = args.w_max
+    # the rules the analysis needs (ranges, the poles' spread, the law's W_B): declared
+    # once, in the design stage's LoopDescription
+    LoopDescription(
+        inertia=args.inertia, kv=args.kv, lam=args.lam, damping=args.damping,
+        eps_bound=args.eps_bound, disturbance_bound=args.disturbance_bound, law=args.law,
+        sigma=args.sigma, kappa=args.kappa, w_bound=None if projection or from_model else law_w,
+        w_max=law_w if projection else None, dead_zone=args.dead_zone,
+        adaptation_gain=args.adaptation_gain, sample_time=args.sample_time,
+        phi_norm_sq=args.phi_norm_sq, owner="fsnn check-gains",
+    ).check_analysable(_loop_option, weight_bound_from_model=from_model)
 
     from ..design import check_gains, eps_from_model
 
@@ -158,7 +152,6 @@ def run(args: argparse.Namespace) -> int:
                                  .max())
     else:
         eps = args.eps_bound
-    law_w = args.w_max
     result = check_gains(
         inertia=args.inertia, kv=args.kv, lam=args.lam, eps_bound=eps, damping=args.damping,
         disturbance_bound=args.disturbance_bound, e_max=args.e_max, law=args.law,

@@ -17,14 +17,23 @@ from __future__ import annotations
 
 import copy
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
 from .._repr import short_repr
-from ..errors import param_error
+from ..errors import ConfigError, param_error
 from ..sim.laws import LawKind, law_kind
 
-__all__ = ["LoopDescription", "checked", "as_loop"]
+__all__ = ["LoopDescription", "checked", "as_loop", "in_analysable_range", "ANALYSABLE_RANGE",
+           "MAX_POLE_RATIO"]
+
+#: nonzero magnitudes the analysis takes (SI units): products and squares of more extreme
+#: values underflow or overflow in the bounds, the poles and the certificate
+ANALYSABLE_RANGE = (1e-9, 1e9)
+#: the error loop's poles ``(K_v + B) / J`` and ``lambda`` at most this ratio apart (the
+#: step response, the numerical L1 norms and the certificate need them within a few decades)
+MAX_POLE_RATIO = 1e9
 
 #: field -> strictly positive (True) or non-negative (False)
 _RULES: dict[str, bool] = {
@@ -34,6 +43,29 @@ _RULES: dict[str, bool] = {
     "phi_norm_sq": True,
 }
 _AXES = ("rotational", "translational", None)
+
+
+def in_analysable_range(name: str, value: float | None, label: str | None = None) -> None:
+    """Refuse a nonzero finite value outside :data:`ANALYSABLE_RANGE` (a unit slip).
+
+    Parameters
+    ----------
+    name : str
+        The parameter's name.
+    value : float or None
+        Its value (None and 0 pass).
+    label : str, optional
+        The name in the message (default ``name``; the CLI gives its option).
+
+    Raises
+    ------
+    ConfigError
+        ``"--kv = 1e+12 is outside [1e-09, 1e+09] (SI units); a value this extreme is a unit slip"``.
+    """
+    lo, hi = ANALYSABLE_RANGE
+    if value is not None and value != 0 and not lo <= value <= hi:
+        raise ConfigError(f"{label or name} = {value!r} is outside [{lo:g}, {hi:g}] "
+                          "(SI units); a value this extreme is a unit slip")
 
 
 def checked(owner: str, name: str, value: Any, *, strict: bool = True,
@@ -151,6 +183,48 @@ class LoopDescription:
     def kind(self) -> LawKind:
         """The weight law's :class:`~fsnn_toolbox.sim.laws.LawKind`."""
         return law_kind(self.law)
+
+    def check_analysable(self, label: Callable[[str], str] | None = None, *,
+                         weight_bound_from_model: bool = False) -> None:
+        """The rules the analysis needs beyond each value's own validity: every given value
+        within :data:`ANALYSABLE_RANGE`, the error loop's poles ``(K_v + B) / J`` and
+        ``lambda`` at most :data:`MAX_POLE_RATIO` apart, a sigma or kappa law with its
+        ``sigma`` / ``kappa`` and a weight bound ``W_B``, the projection with its radius.
+
+        Parameters
+        ----------
+        label : callable, optional
+            Field name -> the name in messages (the CLI passes its options).
+        weight_bound_from_model : bool
+            ``W_B`` will come from a model (not required here).
+
+        Raises
+        ------
+        ConfigError
+            Naming the value or the rule.
+        """
+        name = label or (lambda n: n)
+        for f in _RULES:
+            in_analysable_range(f, getattr(self, f), name(f))
+        J, kv, lam = self.inertia, self.kv, self.lam
+        if J is not None and kv is not None and lam is not None:
+            p1 = (kv + self.damping) / J
+            ratio = max(p1, lam) / min(p1, lam)
+            if ratio > MAX_POLE_RATIO:
+                raise ConfigError(
+                    f"the error loop's poles (K_v + B)/J = {p1:.3g} 1/s and lambda = {lam:.3g} 1/s "
+                    f"are {ratio:.3g} times apart (more than {MAX_POLE_RATIO:g}): too stiff to "
+                    f"analyse; check the units of {name('inertia')}, {name('kv')} and {name('lam')}")
+        attr = self.kind.parameter
+        if attr in ("sigma", "kappa"):   # the laws whose bound needs W_B
+            if not (getattr(self, attr) or 0.0) > 0:
+                raise ConfigError(f"{name('law')} {self.law} needs {name(attr)} > 0")
+            if self.w_bound is None and not weight_bound_from_model:
+                raise ConfigError(f"{name('law')} {self.law} needs {name('w_bound')} (the bound W_B "
+                                  f"on the ideal weights' norm) or {name('model')}")
+        if attr == "w_max" and not (self.w_max or 0.0) > 0:
+            raise ConfigError(f"{name('law')} {self.law} needs {name('w_max')} > 0 (the projection "
+                              "radius M)")
 
     @property
     def effective_gain(self) -> float:
