@@ -26,9 +26,7 @@ def curve(fp, v, z):  # pragma: no cover
 @nb.njit(**INLINE)
 def actual(fp, v, z, a):  # pragma: no cover
     """Friction under the net applied torque ``a``: the static band at rest, else the curve."""
-    if v == 0.0:
-        return S.static_band(fp[FP_FS], a)
-    return curve(fp, v, z)
+    return S.band_at_rest(curve, fp, fp[FP_FS], v, z, a)
 
 
 @nb.njit(**INLINE)

@@ -30,7 +30,7 @@ import numba as nb
 from ..._jitcache import guard_cache
 
 __all__ = ["KERNEL_PARAM_SIZE", "FP_FC", "FP_FS", "FP_VS", "FP_DELTA", "FP_FV", "FP_VT", "FP_DV",
-           "FP_SIGMA0", "FP_SIGMA1", "FP_NAMES", "INLINE", "sign", "static_band", "lin_advance", "time_to_zero",
+           "FP_SIGMA0", "FP_SIGMA1", "FP_NAMES", "INLINE", "sign", "static_band", "band_at_rest", "lin_advance", "time_to_zero",
            "stick_slip_linear", "rk4_slip", "rk4_slip_step"]
 
 #: length of the friction parameter vector ``fp`` the kernels receive
@@ -65,6 +65,15 @@ def static_band(fs, a):  # pragma: no cover
         return a
     s = 1.0 if a > 0.0 else -1.0
     return s * fs
+
+
+@nb.njit(**INLINE)
+def band_at_rest(curve, fp, fs, v, z, a):  # pragma: no cover
+    """The friction of a kind with a static band ``[-fs, fs]`` at rest (:func:`static_band`),
+    its ``curve(fp, v, z)`` in slip."""
+    if v == 0.0:
+        return static_band(fs, a)
+    return curve(fp, v, z)
 
 
 @nb.njit(**INLINE)

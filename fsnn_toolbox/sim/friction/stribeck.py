@@ -41,9 +41,7 @@ def curve(fp, v, z):  # pragma: no cover
 @nb.njit(**INLINE)
 def actual(fp, v, z, a):  # pragma: no cover
     """The static band ``|a| <= fs`` at rest, else the curve."""
-    if v == 0.0:
-        return S.static_band(fp[FP_FS], a)
-    return curve(fp, v, z)
+    return S.band_at_rest(curve, fp, fp[FP_FS], v, z, a)
 
 
 @nb.njit(**INLINE)
