@@ -34,7 +34,7 @@ def tanh_curve(fp, v, z):  # pragma: no cover
 @nb.njit(**INLINE)
 def tanh_step(fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
     """RK4 sub-steps (no static band)."""
-    S.rk4_slip_step(tanh_slip, fp, fp[FP_FS], False, J, c, a, dt, nsub, x, tmp)
+    S.rk4_smooth_step(tanh_slip, fp, J, c, a, dt, nsub, x, tmp)
 
 
 @nb.njit(**INLINE)
@@ -53,7 +53,7 @@ def tanh_stribeck_curve(fp, v, z):  # pragma: no cover
 @nb.njit(**INLINE)
 def tanh_stribeck_step(fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
     """RK4 sub-steps (no static band)."""
-    S.rk4_slip_step(tanh_stribeck_slip, fp, fp[FP_FS], False, J, c, a, dt, nsub, x, tmp)
+    S.rk4_smooth_step(tanh_stribeck_slip, fp, J, c, a, dt, nsub, x, tmp)
 
 
 class TanhCoulomb(FrictionModel):

@@ -11,9 +11,10 @@ and the dispatch generated from the registry (:mod:`fsnn_toolbox.sim.friction.di
 * :func:`stick_slip_linear` -- the exact step of ``J v' = a - c v - F`` for piecewise
   constant friction (Coulomb, Karnopp, viscous), the zero-velocity event in closed form and
   sticking while ``|a| <= F_s``;
-* :func:`rk4_slip` / :func:`rk4_slip_step` -- RK4 sub-steps of a kind's slip force
-  ``F_slip(fp, s, v)`` (passed as a compiled function), optionally with the zero crossing
-  located by bisection and sticking (Stribeck);
+* :func:`rk4_slip`, :func:`rk4_smooth_step`, :func:`rk4_slip_step` -- RK4 sub-steps of a
+  kind's slip force ``F_slip(fp, s, v)`` (passed as a compiled function): a smooth force
+  (tanh kinds), or one that jumps at 0 with the zero crossing located by bisection and
+  sticking (Stribeck);
 * :func:`static_band` -- the friction of a body at rest in a static band ``[-F_s, F_s]``;
 * :func:`sign` -- ``sign(v)`` with ``sign(0) = 0``.
 
@@ -31,7 +32,7 @@ from ..._jitcache import guard_cache
 
 __all__ = ["KERNEL_PARAM_SIZE", "FP_FC", "FP_FS", "FP_VS", "FP_DELTA", "FP_FV", "FP_VT", "FP_DV",
            "FP_SIGMA0", "FP_SIGMA1", "FP_NAMES", "INLINE", "sign", "static_band", "band_at_rest", "lin_advance", "time_to_zero",
-           "stick_slip_linear", "rk4_slip", "rk4_slip_step"]
+           "stick_slip_linear", "rk4_slip", "rk4_smooth_step", "rk4_slip_step"]
 
 #: length of the friction parameter vector ``fp`` the kernels receive
 KERNEL_PARAM_SIZE = 10
@@ -173,22 +174,29 @@ def rk4_slip(slip, fp, s, q, v, a, c, J, dt, out):  # pragma: no cover
 
 
 @nb.njit(**INLINE)
-def rk4_slip_step(slip, fp, fs, sticks, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
+def rk4_smooth_step(slip, fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
     """Advance ``x = [q, v]`` by ``dt`` in ``nsub`` RK4 sub-steps of ``J v' = a - c v -
-    slip(fp, s, v)`` (in place).  ``sticks``: the slip force jumps at ``v = 0`` (``slip``
-    reads the direction ``s``): the zero crossing is located by bisection and the body sticks
-    while ``|a| <= fs``; otherwise the force is smooth and ``s = 0`` is passed."""
+    slip(fp, 0, v)`` (in place): a friction force continuous at ``v = 0``."""
     q = x[0]
     v = x[1]
     h = dt / nsub
-    if not sticks:
-        for _ in range(nsub):
-            rk4_slip(slip, fp, 0.0, q, v, a, c, J, h, tmp)
-            q = tmp[0]
-            v = tmp[1]
-        x[0] = q
-        x[1] = v
-        return
+    for _ in range(nsub):
+        rk4_slip(slip, fp, 0.0, q, v, a, c, J, h, tmp)
+        q = tmp[0]
+        v = tmp[1]
+    x[0] = q
+    x[1] = v
+
+
+@nb.njit(**INLINE)
+def rk4_slip_step(slip, fp, fs, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
+    """Advance ``x = [q, v]`` by ``dt`` in ``nsub`` RK4 sub-steps of ``J v' = a - c v -
+    slip(fp, s, v)`` (in place) for a slip force that jumps at ``v = 0`` (``slip`` reads the
+    direction ``s``): the zero crossing is located by bisection and the body sticks while
+    ``|a| <= fs``."""
+    q = x[0]
+    v = x[1]
+    h = dt / nsub
     trem = dt
     for _ in range(nsub + 8):
         if trem <= 0.0:

@@ -47,7 +47,7 @@ def actual(fp, v, z, a):  # pragma: no cover
 @nb.njit(**INLINE)
 def step(fp, J, c, a, dt, nsub, x, tmp):  # pragma: no cover
     """RK4 sub-steps of the slip, the stop located by bisection, sticking while ``|a| <= fs``."""
-    S.rk4_slip_step(slip, fp, fp[FP_FS], True, J, c, a, dt, nsub, x, tmp)
+    S.rk4_slip_step(slip, fp, fp[FP_FS], J, c, a, dt, nsub, x, tmp)
 
 
 class Stribeck(FrictionModel):
