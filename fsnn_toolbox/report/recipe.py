@@ -136,6 +136,9 @@ class FitSpec:
         intervals, the static band from the breakaway events.
     min_stuck : float or None
         Shortest stuck interval of an event, s.
+    curve_input : str or None
+        With ``stick_band``: the column stage 2 fits the friction curve on (a measured
+        velocity; :func:`fsnn_toolbox.model.workflow.fit_log`'s ``curve_input``).
     learning_rate_fraction : float
         Delta-rule rate as a fraction of ``eta_max_sample`` (the paper: 0.25).
     delta_epochs : int
@@ -170,6 +173,7 @@ class FitSpec:
     stick_velocity: float | None = None
     stick_band: str | None = None
     min_stuck: float | None = None
+    curve_input: str | None = None
     learning_rate_fraction: float = DEFAULT_LEARNING_RATE_FRACTION
     delta_epochs: int = 20
     random_state: int = 0
@@ -329,6 +333,11 @@ class Recipe:
         the describing-function and switch-model predictions) becomes a section.
     hunting_model : Path or None
         ``[hunting] model``: a fitted model file whose static band feeds those predictions.
+    hunting_expect : {"hunting", "no_hunting"} or None
+        ``[hunting] expect``: a verdict row checks the simulated loop hunts (or does not).
+    hunting_max_amplitude : float or None
+        ``[hunting] max_amplitude``: a verdict row checks the simulated hunting's amplitude
+        (0 when it does not hunt) is at most this (the unit of ``q``).
     machine_replay, machine_twin : list of (label, Path)
         ``[machine] replay`` / ``twin``: scenario files of the replay of the logged loop and
         of the compensation study on the identified twin (:mod:`~fsnn_toolbox.report.machine`;
@@ -353,6 +362,8 @@ class Recipe:
     verdict: VerdictSpec = field(default_factory=VerdictSpec)
     hunting_scenario: str | None = None
     hunting_model: Path | None = None
+    hunting_expect: str | None = None
+    hunting_max_amplitude: float | None = None
     machine_replay: list[tuple[str, Path]] = field(default_factory=list)
     machine_twin: list[tuple[str, Path]] = field(default_factory=list)
 
@@ -538,6 +549,9 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
                           "it needs [fit].exclude_transitions, a [fit].jump input and method 'lstsq'")
     if fit.min_stuck is not None and fit.stick_band is None:
         raise ConfigError(f"{src}: [fit].min_stuck is only used with [fit].stick_band")
+    if fit.curve_input is not None and (fit.stick_band is None or len(fit.inputs) != 1):
+        raise ConfigError(f"{src}: [fit].curve_input is stage 2's input of the two-stage fit: it needs "
+                          "[fit].stick_band and one [fit].inputs")
 
     cl = doc.closed_loop or ClosedLoopTable.model_validate({})
     runs = []
@@ -587,6 +601,8 @@ def recipe_from_dict(d: dict[str, Any], source: str | os.PathLike[str] = "recipe
                   data=data, fit=fit, checks=checks, closed_loop=closed, source=src_path,
                   sha256=sha256, robustness_sweep=sweep_dir, verdict=verdict,
                   hunting_scenario=hunt_sc, hunting_model=hunt_model,
+                  hunting_expect=doc.hunting.expect if doc.hunting is not None else None,
+                  hunting_max_amplitude=doc.hunting.max_amplitude if doc.hunting is not None else None,
                   machine_replay=machine["replay"], machine_twin=machine["twin"])
 
 

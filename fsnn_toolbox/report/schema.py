@@ -84,6 +84,8 @@ class FitTable(Table):
     stick_band: Annotated[str, OneOf(("events",))] | None = Field(
         None, description="'events': the two-stage fit, the static band from the breakaway events")
     min_stuck: Pos = None
+    curve_input: str | None = Field(None, description="with stick_band: the measured velocity column "
+                                    "stage 2 fits the friction curve on")
     learning_rate_fraction: float | None = Field(None, gt=0, le=1, allow_inf_nan=False,
                                                  description="a finite number > 0 and <= 1")
     delta_epochs: int | None = Field(None, ge=1, le=10000, description="an integer in [1, 10000]")
@@ -174,10 +176,14 @@ class RobustnessTable(Table):
 
 
 class HuntingTable(Table):
-    """``[hunting]``: a loop with integral action, and the fitted model of its band."""
+    """``[hunting]``: a loop with integral action, the fitted model of its band, and what the
+    verdict expects of the simulated loop (``expect``, ``max_amplitude``; none: a section only)."""
 
     scenario: Annotated[str, Field(pattern=r"\S", description="a non-empty string")]
     model: Str = None
+    expect: Literal["hunting", "no_hunting"] | None = Field(
+        None, description='"hunting" or "no_hunting": the verdict checks the simulated loop does so')
+    max_amplitude: Pos = None
 
 
 _TomlFiles = Annotated[list[Annotated[str, Field(pattern=r"\.toml$")]] | None, Field(

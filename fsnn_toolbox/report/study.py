@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import platform
 import sys
 import tempfile
@@ -210,6 +211,14 @@ class Study:
         Warnings raised while the study ran (ill-conditioning, sampling), one line each.
     ident : IdentPart or None
         Residual analysis and simulation error of the fit.
+    machine : MachineStudy or None
+        The recipe's ``[machine]`` replay and twin runs on the fitted model (their checks
+        are in ``verdict_rows``).
+    hunting : HuntingStudy or None
+        The recipe's ``[hunting]`` loop simulated past its transient, with the predictions.
+    robustness : tuple or None
+        ``(RobustnessSummary, runs table)`` of the ``[robustness]`` sweep folder (read, not
+        rerun).
     """
 
     recipe: Recipe
@@ -225,6 +234,9 @@ class Study:
     seconds: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     ident: IdentPart | None = None
+    machine: Any = None
+    hunting: Any = None
+    robustness: Any = None
 
     @property
     def units(self) -> dict[str, str]:
@@ -354,7 +366,7 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
     derived = d.time is not None and d.position is not None
     vel_name = d.velocity or f.inputs[0]
     # the log is loaded once: the fit's columns, the velocity axis and the true friction
-    extra = [c for c in (vel_name, d.truth) if c is not None]
+    extra = [c for c in (vel_name, d.truth, f.curve_input) if c is not None]
     need = [c for c in dict.fromkeys([f.target, *f.inputs, *f.linear, *extra])
             if not (derived and c in ("velocity", "acceleration"))]
     keep = set(need) | {c for c in (d.time, d.position) if c}  # the loaded columns' units
@@ -380,17 +392,19 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
     if f.select:
         from ..ident.select import default_criterion, select_hyperparameters
 
-        crit = default_criterion(d.time, d.position, f.linear)
-        sel_kw = {k: v for k, v in common.items() if k not in ("exclude_below", "exclude_transitions",
-                                                                "stick_velocity", "random_state",
-                                                                "learning_rate_fraction")}
+        crit = default_criterion(d.time, d.position, f.linear, f.stick_band)
+        sel_kw = {k: v for k, v in common.items() if k not in ("random_state", "learning_rate_fraction")}
+        two_sel: dict[str, Any] = ({"stick_band": f.stick_band, "min_stuck": f.min_stuck,
+                                    "curve_input": f.curve_input} if f.stick_band else {})
         selection = select_hyperparameters(
             path, f.select, criterion=crit, time=d.time, cutoff=d.cutoff, edge=d.edge, decimate=d.decimate,
-            units={k: v for k, v in d.units.items() if k in keep} or None,
-            exclude_below=f.exclude_below, exclude_transitions=f.exclude_transitions, **sel_kw, **shaped)
+            units={k: v for k, v in d.units.items()
+                   if k in keep - {d.truth, d.velocity} | {f.curve_input, *f.inputs}} or None,
+            **sel_kw, **two_sel, **shaped)
         for k, v in selection.best.items():
             (common if k in common else shaped)[k] = v
-    two: dict[str, Any] = {"stick_band": f.stick_band, "min_stuck": f.min_stuck} if f.stick_band else {}
+    two: dict[str, Any] = ({"stick_band": f.stick_band, "min_stuck": f.min_stuck, "curve_input": f.curve_input}
+                           if f.stick_band else {})
     res = fit_dataset(loaded, method=f.method, epochs=f.delta_epochs, **common, **shaped, **two)
     # the delta rule's learning curve, projected onto the same shape (no smoothness: a
     # least-squares penalty)
@@ -413,7 +427,7 @@ def _fit(recipe: Recipe, folder: Path) -> FitPart:
     lin = X[:, len(f.inputs):] @ model.linear_coef_ if f.linear else np.zeros_like(y)
     t = ds.column(d.time) if d.time else np.arange(len(y), dtype=float)
     grid_v = grid_f = None
-    if len(f.inputs) == 1 and vel_name == f.inputs[0]:
+    if len(res.inputs) == 1 and vel_name == res.inputs[0]:
         lo, hi = model.basis_.domain[0]
         grid_v = np.linspace(lo, hi, 801)
         Xg = np.zeros((grid_v.size, len(res.columns)))
@@ -582,71 +596,78 @@ def _settle_s(summary: dict[str, Any]) -> float:
 
 
 def _closed_loop(recipe: Recipe, progress: Callable[[str], None]) -> list[RunPart]:
+    """Every ``[[closed_loop.run]]``, one after the other, in the recipe's order."""
+    n = len(recipe.closed_loop.runs)
+    out = []
+    for i in range(n):
+        out.append(_closed_loop_run(recipe, i))
+        progress(f"closed loop {i + 1}/{n}: {out[-1].label} ({out[-1].result.status})")
+    return out
+
+
+def _closed_loop_run(recipe: Recipe, i: int) -> RunPart:
     from ..sim import load_scenario, simulate
 
     cl = recipe.closed_loop
-    out = []
-    for i, spec in enumerate(cl.runs):
-        key = f"[closed_loop.run.{i}]"
-        try:
-            sc = load_scenario(spec.scenario)
-            ov = dict(spec.overrides)
-            if cl.duration is not None:
-                ov["time.duration"] = cl.duration
-                for w in ("first_window", "last_window"):
-                    ov[f"metrics.{w}"] = min(float(sc.metrics[w]), cl.duration / 2)
-            if ov:
-                sc = sc.with_overrides(ov)
-        except ConfigError as exc:
-            raise ConfigError(f"{recipe.source}: {key}: {exc}") from None
-        res = simulate(sc, log_weights=True, raise_on_failure=False)
-        t = res.t
-        last_w = float(sc.metrics["last_window"])
-        last = t >= t[-1] - last_w - 1e-9 if t.size else t.astype(bool)
-        e, tau = res["e"], res["tau"]
-        kind = sc.controller.kind
-        adaptive = kind in ("pd_fsnn", "regressor", "exact")
-        m = res.summary  # the sim stage's metrics, over its first and last windows
-        metrics = {
-            "rms_e_first": m["rms_e_first"], "rms_e_last": m["rms_e_last"],
-            # not in the summary: the largest |e| and the torque over the last window
-            "max_e_last": float(np.max(np.abs(e[last]))) if np.any(last) else math.nan,
-            "max_e": m["max_abs_e"] if t.size else math.nan,
-            "rms_tau": _rms(tau), "rms_tau_last": _rms(tau[last]),
-            "fric_rmse_last": m["fsnn_friction_rmse_last"] if adaptive else math.nan,
-            # the sim stage's settle time (None there when not converged): NaN in the table
-            "settle_s": _settle_s(res.summary),
-            "last_window": last_w,
-            "duration": float(t[-1]) if t.size else 0.0,
-        }
-        part = RunPart(label=spec.label or sc.name, result=res, kind=kind,
-                       n_neurons=res.basis.n_neurons if res.basis is not None else None,
-                       metrics=metrics)
-        if res.basis is not None and res.weights_history is not None and res.status == "ok":
-            window = min(cl.window, float(t[-1]))
-            if cl.window > float(t[-1]) + 1e-9:
-                warnings.warn(f"closed_loop.window = {cl.window:g} s is longer than run {part.label!r} "
-                              f"({float(t[-1]):g} s): the whole run is used", FSNNWarning, stacklevel=2)
-            sel = t >= t[-1] - window - 1e-9
-            X = _run_inputs(res, tuple(sc.controller.inputs))[sel]
-            phi = res.basis.evaluate(X)
-            v = res["q_dot"][sel]
-            for tk in cl.moments:
-                if tk > t[-1] + 1e-9:
-                    warnings.warn(f"closed_loop.moments: {tk:g} s is after the end of run "
-                                  f"{part.label!r} ({float(t[-1]):g} s); not plotted", FSNNWarning,
-                                  stacklevel=2)
-                    continue
-                k = int(np.argmin(np.abs(t - tk)))
-                # in time order: with two inputs the frozen network is not a function of
-                # velocity alone (it traces a loop over one period)
-                part.moments.append((float(t[k]), v, phi @ res.weights_history[k]))
-            part.window = (float(t[-1] - window), float(t[-1]))
-            if kind == "pd_fsnn":
-                metrics["eps_network"] = _network_eps(phi, res["friction"][sel])
-        out.append(part)
-        progress(f"closed loop {i + 1}/{len(cl.runs)}: {part.label} ({res.status})")
-    return out
+    spec = cl.runs[i]
+    key = f"[closed_loop.run.{i}]"
+    try:
+        sc = load_scenario(spec.scenario)
+        ov = dict(spec.overrides)
+        if cl.duration is not None:
+            ov["time.duration"] = cl.duration
+            for w in ("first_window", "last_window"):
+                ov[f"metrics.{w}"] = min(float(sc.metrics[w]), cl.duration / 2)
+        if ov:
+            sc = sc.with_overrides(ov)
+    except ConfigError as exc:
+        raise ConfigError(f"{recipe.source}: {key}: {exc}") from None
+    res = simulate(sc, log_weights=True, raise_on_failure=False)
+    t = res.t
+    last_w = float(sc.metrics["last_window"])
+    last = t >= t[-1] - last_w - 1e-9 if t.size else t.astype(bool)
+    e, tau = res["e"], res["tau"]
+    kind = sc.controller.kind
+    adaptive = kind in ("pd_fsnn", "regressor", "exact")
+    m = res.summary  # the sim stage's metrics, over its first and last windows
+    metrics = {
+        "rms_e_first": m["rms_e_first"], "rms_e_last": m["rms_e_last"],
+        # not in the summary: the largest |e| and the torque over the last window
+        "max_e_last": float(np.max(np.abs(e[last]))) if np.any(last) else math.nan,
+        "max_e": m["max_abs_e"] if t.size else math.nan,
+        "rms_tau": _rms(tau), "rms_tau_last": _rms(tau[last]),
+        "fric_rmse_last": m["fsnn_friction_rmse_last"] if adaptive else math.nan,
+        # the sim stage's settle time (None there when not converged): NaN in the table
+        "settle_s": _settle_s(res.summary),
+        "last_window": last_w,
+        "duration": float(t[-1]) if t.size else 0.0,
+    }
+    part = RunPart(label=spec.label or sc.name, result=res, kind=kind,
+                   n_neurons=res.basis.n_neurons if res.basis is not None else None,
+                   metrics=metrics)
+    if res.basis is not None and res.weights_history is not None and res.status == "ok":
+        window = min(cl.window, float(t[-1]))
+        if cl.window > float(t[-1]) + 1e-9:
+            warnings.warn(f"closed_loop.window = {cl.window:g} s is longer than run {part.label!r} "
+                          f"({float(t[-1]):g} s): the whole run is used", FSNNWarning, stacklevel=2)
+        sel = t >= t[-1] - window - 1e-9
+        X = _run_inputs(res, tuple(sc.controller.inputs))[sel]
+        phi = res.basis.evaluate(X)
+        v = res["q_dot"][sel]
+        for tk in cl.moments:
+            if tk > t[-1] + 1e-9:
+                warnings.warn(f"closed_loop.moments: {tk:g} s is after the end of run "
+                              f"{part.label!r} ({float(t[-1]):g} s); not plotted", FSNNWarning,
+                              stacklevel=2)
+                continue
+            k = int(np.argmin(np.abs(t - tk)))
+            # in time order: with two inputs the frozen network is not a function of
+            # velocity alone (it traces a loop over one period)
+            part.moments.append((float(t[k]), v, phi @ res.weights_history[k]))
+        part.window = (float(t[-1] - window), float(t[-1]))
+        if kind == "pd_fsnn":
+            metrics["eps_network"] = _network_eps(phi, res["friction"][sel])
+    return part
 
 
 def _network_eps(phi: np.ndarray, friction: np.ndarray) -> float:
@@ -722,7 +743,7 @@ def replay_fit(scenario: Any) -> tuple[float, str]:
 def _replay_fit(recipe: Recipe, fp: FitPart) -> tuple[float, str]:
     """:func:`replay_fit` of ``[verdict].replay`` with the fitted model as the plant."""
     from ..errors import ModelFileError, ParameterError
-    from .machine import _load
+    from .machine import scenario_on_model
 
     path = recipe.verdict.replay
     assert path is not None
@@ -730,7 +751,7 @@ def _replay_fit(recipe: Recipe, fp: FitPart) -> tuple[float, str]:
         mf = Path(tmp) / "fitted_model.json"
         fp.result.save(mf)
         try:
-            sc = _load(path, mf)
+            sc = scenario_on_model(path, mf)
         except (ConfigError, ModelFileError, ParameterError) as exc:
             return math.nan, f"replay of {path.name} on the fitted model: cannot be built: {exc}"
         return replay_fit(sc)
@@ -838,8 +859,9 @@ def identification_evidence(recipe: Recipe, fp: FitPart, ident: IdentPart | None
 
 
 def _verdict(recipe: Recipe, fp: FitPart, study_gc: Any, runs: list[RunPart],
-             ident: IdentPart | None = None) -> list[VerdictRow]:
-    rows = identification_rows(recipe, fp, identification_evidence(recipe, fp, ident))
+             ident: IdentPart | None = None, evidence: dict[str, Any] | None = None) -> list[VerdictRow]:
+    ev = evidence if evidence is not None else identification_evidence(recipe, fp, ident)
+    rows = identification_rows(recipe, fp, ev)
     from ..data.units import translate_units
 
     ax = fp.axis
@@ -854,7 +876,7 @@ def _verdict(recipe: Recipe, fp: FitPart, study_gc: Any, runs: list[RunPart],
 
 
 def run_study(recipe: Recipe, *, progress: Callable[[str], None] | None = None,
-              command: str | None = None) -> Study:
+              command: str | None = None, on_fit: Callable[[Study], None] | None = None) -> Study:
     """Run everything a recipe asks for.
 
     Parameters
@@ -865,6 +887,11 @@ def run_study(recipe: Recipe, *, progress: Callable[[str], None] | None = None,
         Called with one line of text per finished section.
     command : str, optional
         The command line recorded in the reproducibility section (default ``sys.argv``).
+    on_fit : callable, optional
+        Called in this thread with the study so far (the fit, its baselines, residual
+        analysis and gain checks; no closed-loop runs, no verdict yet) while the closed loops
+        still run in other threads: :func:`~fsnn_toolbox.report.build_report` draws the fit's
+        figures there.
 
     Returns
     -------
@@ -878,7 +905,7 @@ def run_study(recipe: Recipe, *, progress: Callable[[str], None] | None = None,
     say = progress or (lambda _msg: None)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        study = _run(recipe, say, command)
+        study = _run(recipe, say, command, on_fit)
     seen: list[str] = []
     for w in caught:
         line = f"{w.category.__name__}: {w.message}"
@@ -889,19 +916,26 @@ def run_study(recipe: Recipe, *, progress: Callable[[str], None] | None = None,
     return study
 
 
-def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Study:
+def _run(recipe: Recipe, say: Callable[[str], None], command: str | None,
+         on_fit: Callable[[Study], None] | None = None) -> Study:
     from concurrent.futures import ThreadPoolExecutor
 
     seconds: dict[str, float] = {}
     t0 = time.perf_counter()
-    # the closed-loop runs do not depend on the fit: they run in a second thread (the
-    # numba kernel releases the GIL) while the fit and the design checks run in this one
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="fsnn-closed-loop") as pool:
-        def closed_loop() -> tuple[list[RunPart], float]:
-            t = time.perf_counter()
-            return _closed_loop(recipe, say), time.perf_counter() - t
+    # the closed-loop runs do not depend on the fit: they run in other threads (the numba
+    # kernel releases the GIL) while the fit and the design checks run in this one, one
+    # run per core, so that the cores the fit leaves are used too
+    n = len(recipe.closed_loop.runs)
+    with ThreadPoolExecutor(max_workers=max(1, min(n, os.cpu_count() or 1)),
+                            thread_name_prefix="fsnn-closed-loop") as pool:
+        t_cl = time.perf_counter()
 
-        pending = pool.submit(closed_loop)
+        def one(i: int) -> tuple[RunPart, float]:
+            part = _closed_loop_run(recipe, i)
+            say(f"closed loop {i + 1}/{n}: {part.label} ({part.result.status})")
+            return part, time.perf_counter()
+
+        pending = [pool.submit(one, i) for i in range(n)]
         try:
             with tempfile.TemporaryDirectory(prefix="fsnn-report-") as tmp:
                 fp = _fit(recipe, Path(tmp))
@@ -935,11 +969,22 @@ def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Stu
             say("gain checks: " + ("none (identification only)" if gc is None else
                                    'passed' if gc.passed else 'failed: ' + ', '.join(gc.failed))
                 + f" ({seconds['gains']:.1f} s)")
+            # the identification checks' evidence (the replay of the logged loop simulates)
+            # does not need the closed loops either
+            evidence = identification_evidence(recipe, fp, ident)
+            if on_fit is not None:
+                on_fit(Study(recipe=recipe, fit=fp, baselines=baselines, lr_rows=lr, eps=eps, gains=gc,
+                             runs=[], verdict_rows=[], passed=False, provenance={}, seconds=seconds,
+                             ident=ident))
         except BaseException:
-            pending.cancel()
+            for p in pending:
+                p.cancel()
             raise
-        runs, seconds["closed_loop"] = pending.result()
-    rows = _verdict(recipe, fp, gc, runs, ident)
+        done = [p.result() for p in pending]
+        runs = [part for part, _t in done]
+        # from the start of the study to the last run's end (they overlap the fit)
+        seconds["closed_loop"] = max((t for _p, t in done), default=t_cl) - t_cl
+    rows = _verdict(recipe, fp, gc, runs, ident, evidence)
     prov = {
         "versions": _versions(),
         "platform": f"{platform.system()} {platform.release()} {platform.machine()}",
@@ -958,10 +1003,27 @@ def _run(recipe: Recipe, say: Callable[[str], None], command: str | None) -> Stu
     study = Study(recipe=recipe, fit=fp, baselines=baselines, lr_rows=lr, eps=eps, gains=gc,
                   runs=runs, verdict_rows=rows, passed=all(r.passed for r in rows), provenance=prov,
                   seconds=seconds, ident=ident)
-    if getattr(recipe, "machine_replay", None) or getattr(recipe, "machine_twin", None):
+    if recipe.machine_replay or recipe.machine_twin:
         # the identified machine in closed loop: its checks join the verdict
-        from .machine import machine_rows, machine_section_of_study
+        from .machine import machine_rows, machine_study_of
 
-        study.verdict_rows = rows + machine_rows(machine_section_of_study(study))
-        study.passed = all(r.passed for r in study.verdict_rows)
+        t1 = time.perf_counter()
+        study.machine = machine_study_of(recipe, fp.result)
+        seconds["machine"] = time.perf_counter() - t1
+        study.verdict_rows = rows + machine_rows(study.machine.section)
+    if recipe.hunting_scenario is not None:
+        from ..sim import load_scenario
+        from .hunting import hunting_rows, hunting_study
+
+        t1 = time.perf_counter()
+        study.hunting = hunting_study(load_scenario(recipe.hunting_scenario), model_file=recipe.hunting_model)
+        seconds["hunting"] = time.perf_counter() - t1
+        # its checks join the verdict where the recipe asks ([hunting] expect, max_amplitude)
+        study.verdict_rows = study.verdict_rows + hunting_rows(
+            study.hunting, expect=recipe.hunting_expect, max_amplitude=recipe.hunting_max_amplitude)
+    if recipe.robustness_sweep is not None:
+        from ..sweep import read_runs, read_summary
+
+        study.robustness = (read_summary(recipe.robustness_sweep), read_runs(recipe.robustness_sweep))
+    study.passed = all(r.passed for r in study.verdict_rows)
     return study
