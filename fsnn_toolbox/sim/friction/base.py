@@ -113,6 +113,10 @@ class FrictionModel:
     presets: ClassVar[dict[str, dict[str, float]]] = {}
     #: the batch-major kernel (:mod:`fsnn_toolbox.sim._batch`) takes the kind
     batch_major: ClassVar[bool] = True
+    #: a baseline fit's start: parameter -> (``"fc0"``, ``"vmax"``, ``"fc0/vmax"`` or ``""``,
+    #: factor): the factor times the data's friction level, its largest speed, their ratio
+    #: or 1 (empty: not a baseline)
+    baseline_guess: ClassVar[dict[str, tuple[str, float]]] = {}
 
     def __init__(self, **params: float) -> None:
         unknown = set(params) - set(self.param_names)
@@ -238,10 +242,24 @@ class FrictionModel:
 
     @classmethod
     def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
-        """Starting parameters of a baseline fit (``fc0``: a typical friction level, N m;
-        ``vmax``: the data's largest speed, rad/s), or None when the kind is not fitted as a
-        report's baseline."""
-        return None
+        """Starting parameters of a baseline fit, from :attr:`baseline_guess`, or None when
+        the kind is not fitted as a report's baseline.
+
+        Parameters
+        ----------
+        fc0 : float
+            A typical friction level of the data, N m.
+        vmax : float
+            The data's largest speed, rad/s.
+
+        Returns
+        -------
+        dict or None
+        """
+        if not cls.baseline_guess:
+            return None
+        scale = {"fc0": fc0, "vmax": vmax, "fc0/vmax": fc0 / vmax, "": 1.0}
+        return {k: f * scale[by] for k, (by, f) in cls.baseline_guess.items()}
 
     def scaled(self, scale: float) -> FrictionModel:
         """A copy with every force parameter multiplied by ``scale`` (brake pad normal force).

@@ -48,9 +48,10 @@ class Coulomb(FrictionModel):
     """
 
     name = "coulomb"
-    kernel_curve = staticmethod(curve)
-    kernel_actual = staticmethod(actual)
-    kernel_step = staticmethod(step)
+    kernel_curve = curve
+    kernel_actual = actual
+    kernel_step = step
+    baseline_guess = {"fc": ("fc0", 1.0)}
     param_names = ("fc", "fs")
     fit_names = ("fc",)
     _limits = {"fc": (0.0, math.inf, "a float in [0, inf) (N m)"),
@@ -106,10 +107,6 @@ class Coulomb(FrictionModel):
 
     def scaled(self, scale: float) -> Coulomb:
         return Coulomb(scale * self._params["fc"], scale * self._params["fs"])
-
-    @classmethod
-    def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
-        return {"fc": fc0}
 
 
 guard_cache(__name__, [S])

@@ -65,9 +65,9 @@ class Karnopp(FrictionModel):
     """
 
     name = "karnopp"
-    kernel_curve = staticmethod(curve)
-    kernel_actual = staticmethod(actual)
-    kernel_step = staticmethod(step)
+    kernel_curve = curve
+    kernel_actual = actual
+    kernel_step = step
     param_names = ("fc", "fs", "fv", "dv")
     fit_names = ("fc", "fv")
     _limits = {

@@ -96,9 +96,9 @@ class LuGre(FrictionModel):
     name = "lugre"
     n_states = 1
     presets = {"canudas_de_wit_1995": {k: v for k, v in LUGRE_1995.items() if k != "mass"}}
-    kernel_curve = staticmethod(curve)
-    kernel_step = staticmethod(step)
-    kernel_state_rate = staticmethod(state_rate)
+    kernel_curve = curve
+    kernel_step = step
+    kernel_state_rate = state_rate
     param_names = ("sigma0", "sigma1", "sigma2", "fc", "fs", "vs")
     fit_names = ("fc", "fs", "vs", "sigma2")
     _limits = {
@@ -148,7 +148,21 @@ class LuGre(FrictionModel):
         return p
 
     def auto_substeps(self, step: float, damping: float, inertia: float) -> int:
-        """``ceil(h sqrt(sigma0 / J) / 0.05)``: the bristle's natural frequency resolved."""
+        """``ceil(h sqrt(sigma0 / J) / 0.05)``: the bristle's natural frequency resolved.
+
+        Parameters
+        ----------
+        step : float
+            ``h``, s.
+        damping : float
+            Linear damping within the step, N m s/rad (unused).
+        inertia : float
+            ``J``, kg m^2.
+
+        Returns
+        -------
+        int
+        """
         return math.ceil(step * math.sqrt(self._params["sigma0"] / inertia) / 0.05)
 
     def scaled(self, scale: float) -> LuGre:

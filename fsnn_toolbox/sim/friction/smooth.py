@@ -75,8 +75,9 @@ class TanhCoulomb(FrictionModel):
     smooth = True
     explicit_slip = True
     slope_formula = "Fc / v_t + fv"
-    kernel_curve = staticmethod(tanh_curve)
-    kernel_step = staticmethod(tanh_step)
+    kernel_curve = tanh_curve
+    kernel_step = tanh_step
+    baseline_guess = {"fc": ("fc0", 1.0), "vt": ("vmax", 0.01), "fv": ("", 0.0)}
     _limits = {
         "fc": (0.0, math.inf, "a float in [0, inf) (N m)"),
         "vt": (0.0, math.inf, "a float in (0, inf) (rad/s)"),
@@ -108,10 +109,6 @@ class TanhCoulomb(FrictionModel):
         p = self._params
         return float(p["fc"] / p["vt"] + p["fv"])
 
-    @classmethod
-    def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
-        return {"fc": fc0, "vt": 0.01 * vmax, "fv": 0.0}
-
 
 class TanhStribeck(FrictionModel):
     """``F(v) = (fc + (fs - fc) exp(-|v / vs|^delta)) tanh(v / vt) + fv v`` N m.
@@ -138,8 +135,10 @@ class TanhStribeck(FrictionModel):
     smooth = True
     explicit_slip = True
     slope_formula = "Fs / v_t + |Fs - Fc| delta / v_s + fv"
-    kernel_curve = staticmethod(tanh_stribeck_curve)
-    kernel_step = staticmethod(tanh_stribeck_step)
+    kernel_curve = tanh_stribeck_curve
+    kernel_step = tanh_stribeck_step
+    baseline_guess = {"fc": ("fc0", 1.0), "fs": ("fc0", 1.3), "vs": ("vmax", 0.05),
+                      "vt": ("vmax", 0.005), "fv": ("", 0.0), "delta": ("", 2.0)}
     _limits = {
         "fc": (0.0, math.inf, "a float in [0, inf) (N m)"),
         "fs": (0.0, math.inf, "a float in [0, inf) (N m) and >= fc"),
@@ -177,11 +176,6 @@ class TanhStribeck(FrictionModel):
     def max_slope(self) -> float:
         p = self._params
         return float(p["fs"] / p["vt"] + abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p["fv"])
-
-    @classmethod
-    def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
-        return {"fc": fc0, "fs": 1.3 * fc0, "vs": 0.05 * vmax, "vt": 0.005 * vmax,
-                "fv": 0.0, "delta": 2.0}
 
     def scaled(self, scale: float) -> TanhStribeck:
         q = self._params

@@ -70,9 +70,11 @@ class Stribeck(FrictionModel):
     name = "stribeck"
     explicit_slip = True
     slope_formula = "|Fs - Fc| delta / v_s + fv"
-    kernel_curve = staticmethod(curve)
-    kernel_actual = staticmethod(actual)
-    kernel_step = staticmethod(step)
+    kernel_curve = curve
+    kernel_actual = actual
+    kernel_step = step
+    baseline_guess = {"fc": ("fc0", 1.0), "fs": ("fc0", 1.3), "vs": ("vmax", 0.05),
+                      "fv": ("", 0.0), "delta": ("", 2.0)}
     param_names = ("fc", "fs", "vs", "fv", "delta")
     fit_names = ("fc", "fs", "vs", "fv")
     _limits = {
@@ -116,10 +118,6 @@ class Stribeck(FrictionModel):
     def max_slope(self) -> float:
         p = self._params
         return abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p["fv"]
-
-    @classmethod
-    def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
-        return {"fc": fc0, "fs": 1.3 * fc0, "vs": 0.05 * vmax, "fv": 0.0, "delta": 2.0}
 
 
 guard_cache(__name__, [S])

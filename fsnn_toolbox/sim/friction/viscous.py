@@ -39,8 +39,9 @@ class Viscous(FrictionModel):
     fit_names = ("fv",)
     smooth = True
     slope_formula = "fv"
-    kernel_curve = staticmethod(curve)
-    kernel_step = staticmethod(step)
+    kernel_curve = curve
+    kernel_step = step
+    baseline_guess = {"fv": ("fc0/vmax", 1.0)}
     _limits = {"fv": (0.0, math.inf, "a float in [0, inf) (N m s/rad)")}
 
     def __init__(self, fv: float = 0.1) -> None:
@@ -62,10 +63,6 @@ class Viscous(FrictionModel):
 
     def max_slope(self) -> float:
         return float(self._params["fv"])
-
-    @classmethod
-    def baseline_start(cls, fc0: float, vmax: float) -> dict[str, float] | None:
-        return {"fv": fc0 / vmax}
 
 
 guard_cache(__name__, [S, _coulomb])
