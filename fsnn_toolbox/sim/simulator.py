@@ -26,7 +26,6 @@ from ..model.lr import delta_rule_bound
 from . import _kernels as K
 from . import layout as L
 from .convergence import Convergence, ConvergenceCriterion, criterion_for, weights_convergence
-from .friction import KIND_CODES
 from .laws import LearningGain
 from .rloop import model_mismatch
 from .scenario import Scenario
@@ -41,7 +40,6 @@ SIGNAL_NAMES = L.SIGNAL_NAMES
 #: ``xi``: ``int e dt`` in rad s for ``pid``, ``int (kp e - q') dt`` in rad for a PI cascade);
 #: absent from every other run, so their columns stay :data:`SIGNAL_NAMES`
 INTEGRAL_COLUMN = "integral"
-_SMOOTH = (KIND_CODES["none"], KIND_CODES["viscous"], KIND_CODES["tanh"], KIND_CODES["tanh_stribeck"])
 
 
 def sampled_loop_factor(scenario: Scenario) -> float | None:
@@ -60,13 +58,7 @@ def sampled_loop_factor(scenario: Scenario) -> float | None:
     tb = scenario.time
     if tb.mode != "sampled" or tb.sample_period is None:
         return None
-    c = scenario.controller
-    jh = scenario.plant.inertia if c.inertia_estimate is None else c.inertia_estimate
-    k = c.kv + (0.0 if c.kind in ("pd", "open_loop", "spring") else jh * c.lam)
-    if c.kind in ("spring", "pid"):
-        k = c.kd
-    if c.kind in ("cascade", "cascade_fsnn"):
-        k = c.gain * c.kv
+    k = scenario.controller.velocity_gain(scenario.plant.inertia)
     return (k + scenario.plant.damping) * tb.sample_period / scenario.plant.inertia
 
 
@@ -124,22 +116,8 @@ def _auto_substeps(sc: Scenario, k_gain: float) -> int:
         return int(min(max(n, 1), 10000))
     if fr is None:
         return 1
-    J = sc.plant.inertia
-    h = tb.step
-    p = fr.params
     c = sc.plant.damping + (k_gain if tb.mode != "sampled" else 0.0)
-    if fr.name == "lugre":
-        n = math.ceil(h * math.sqrt(p["sigma0"] / J) / 0.05)
-    elif fr.name == "stribeck":
-        slope = abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p["fv"]
-        n = math.ceil(h * (c + slope) / J / 0.2)
-    elif fr.name == "tanh":
-        n = math.ceil(h * (c + p["fc"] / p["vt"] + p["fv"]) / J / 0.2)
-    elif fr.name == "tanh_stribeck":
-        slope = p["fs"] / p["vt"] + abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p["fv"]
-        n = math.ceil(h * (c + slope) / J / 0.2)
-    else:
-        n = 1
+    n = fr.auto_substeps(tb.step, c, sc.plant.inertia)
     return int(min(max(n, 1), 10000))
 
 
@@ -155,15 +133,9 @@ def _smooth_friction_slope(sc: Scenario) -> tuple[float, str]:
     fr = sc.plant.effective_friction
     if fr is None:
         return 0.0, "no friction"
-    p = fr.params
-    if fr.name == "viscous":
-        return float(p["fv"]), "fv"
-    if fr.name == "tanh":
-        return float(p["fc"] / p["vt"] + p.get("fv", 0.0)), "Fc / v_t + fv"
-    if fr.name == "tanh_stribeck":
-        return (float(p["fs"] / p["vt"] + abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p.get("fv", 0.0)),
-                "Fs / v_t + |Fs - Fc| delta / v_s + fv")
-    return 0.0, fr.name
+    if not fr.smooth:
+        return 0.0, fr.name
+    return fr.max_slope(), fr.slope_formula
 
 
 def rk4_eigenvalue(sc: Scenario, k_gain: float, adapt_stiffness: float = 0.0) -> tuple[float, str]:
@@ -191,11 +163,7 @@ def rk4_eigenvalue(sc: Scenario, k_gain: float, adapt_stiffness: float = 0.0) ->
     """
     J = sc.plant.inertia
     slope, how = _smooth_friction_slope(sc)
-    c = sc.controller
-    if c.kind in ("cascade", "cascade_fsnn"):
-        stiff = c.gain * c.kv * c.kp
-    else:
-        stiff = c.kp if c.kind == "spring" else (0.0 if c.kind == "open_loop" else c.kv * c.lam)
+    stiff = sc.controller.stiffness()
     a = (k_gain + sc.plant.damping + slope) / J
     b = (stiff + adapt_stiffness) / J
     disc = a * a - 4 * b
@@ -237,12 +205,8 @@ def _check_explicit_parts(sc: Scenario, k_gain: float, nsub: int) -> None:
     tb = sc.time
     fr = sc.plant.effective_friction
     J = sc.plant.inertia
-    if tb.substeps is not None and fr is not None and fr.name in ("tanh", "tanh_stribeck", "stribeck"):
-        p = fr.params
-        if fr.name == "stribeck":
-            slope = abs(p["fs"] - p["fc"]) * p["delta"] / p["vs"] + p.get("fv", 0.0)
-        else:
-            slope = _smooth_friction_slope(sc)[0]
+    if tb.substeps is not None and fr is not None and fr.explicit_slip:
+        slope = fr.max_slope()
         c = sc.plant.damping + (k_gain if tb.mode != "sampled" else 0.0)
         lam = (c + slope) / J
         z = tb.step / nsub * lam
@@ -289,11 +253,13 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     if pl.model is not None and sc.controller.kind == "exact":
         raise ConfigError(f"{sc.name}: controller.kind = 'exact' needs a friction table, not a model "
                           "plant (plant.model); use pd_fsnn with initial_model and frozen = true instead")
-    if tb.mode == "rk4" and fkind not in _SMOOTH:
-        fname = pl.friction.name if pl.friction is not None else "none"
+    if tb.mode == "rk4" and pl.friction is not None and not pl.friction.smooth:
+        from .friction import FRICTION_MODELS
+
+        smooth = ["none", *(n for n, c in FRICTION_MODELS.items() if c.smooth)]
         raise ConfigError(
-            f"{sc.name}: time.mode = 'rk4' needs smooth friction (none, viscous, tanh, "
-            f"tanh_stribeck), got {fname!r}: fixed-step RK4 erases jump friction "
+            f"{sc.name}: time.mode = 'rk4' needs smooth friction ({', '.join(smooth)}), "
+            f"got {pl.friction.name!r}: fixed-step RK4 erases jump friction "
             f"at low speed; use time.mode = 'continuous' (exact stick-slip step)"
         )
     rkind, rp = sc.reference.kernel_params()
@@ -307,7 +273,7 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     lawp = np.array([law.sigma, law.kappa, law.w_max, law.dead_zone])  # LAW_NAMES
     basis = ctrl.build_basis(sc.reference.bounds())
     learning: LearningGain | None = None
-    if ckind in (L.CK_PD_FSNN, L.CK_CASCADE_FSNN):
+    if ctrl.has_fsnn:
         assert basis is not None
         nw = basis.n_neurons
         w0 = np.zeros(nw) if ctrl.initial_weights is None else np.array(ctrl.initial_weights, dtype=float)
@@ -320,7 +286,7 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
             t_learn = law.learning_period or (tb.sample_period if tb.mode == "sampled" else None)
             learning = law.resolve(basis.sup_phi_norm_sq, float(t_learn or tb.log_interval), float(cp[L.CP_KV] + cp[L.CP_B_HAT]))
             gains = np.full(nw, learning.adaptation_gain)
-    elif ckind == L.CK_REGRESSOR:
+    elif ctrl.spec.regressor:
         gains = np.array(law.regressor_gains, dtype=float)
         w0 = np.array(ctrl.theta0, dtype=float)
         learning = LearningGain(float("nan"), float("nan"), float("nan"), float("nan"), float("nan"),
@@ -330,21 +296,12 @@ def pack_scenario(sc: Scenario, *, log_weights: bool = False,
     else:
         gains = np.zeros(0)
         w0 = np.zeros(0)
-    # the controller's velocity-feedback gain (the k of the exact step)
-    kv, lam = cp[L.CP_KV], cp[L.CP_LAM]
-    k_gain = float(kv + (cp[L.CP_J_HAT] * lam if ckind in (L.CK_INVERSE_DYNAMICS, L.CK_PD_FSNN, L.CK_EXACT) else 0.0))
-    if ckind == L.CK_EXACT:
-        k_gain = float(kv + pl.inertia * lam)
-    if ckind == L.CK_REGRESSOR:
-        k_gain = float(kv + max(ctrl.theta0[0], pl.inertia) * lam)
-    if ckind in (L.CK_SPRING, L.CK_PID):
-        k_gain = float(cp[L.CP_KD])
-    if ckind in (L.CK_CASCADE, L.CK_CASCADE_FSNN):
-        k_gain = float(kv)
+    # the controller's velocity-feedback gain (the k of the exact step; its kind's formula)
+    k_gain = ctrl.velocity_gain(pl.inertia)
     rk4_text = ""
     rk4_lam = 0.0
     if tb.mode == "rk4":
-        stiffness = learning.adaptation_gain * basis.sup_phi_norm_sq if (ckind in (L.CK_PD_FSNN, L.CK_CASCADE_FSNN) and basis and learning) else 0.0
+        stiffness = learning.adaptation_gain * basis.sup_phi_norm_sq if (ctrl.has_fsnn and basis and learning) else 0.0
         nsub, rk4_lam, rk4_text = _rk4_substeps(sc, k_gain, stiffness)
     else:
         nsub = tb.substeps or _auto_substeps(sc, k_gain)
@@ -585,7 +542,7 @@ SPECIALISE_NEURON_STEPS = 10_000_000_000
 
 def _loop_neurons(sc: Scenario) -> int:
     c = sc.controller
-    if c.kind != "pd_fsnn":
+    if not c.has_fsnn:  # every FSNN controller (pd_fsnn and cascade_fsnn)
         return 0
     from ..model.basis import n_neurons
 
