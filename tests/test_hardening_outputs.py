@@ -29,6 +29,26 @@ step = 0.001
 """
 
 
+def _log_cascade(log, duration: float, extra: str = "") -> str:
+    """A cascade loop following the column ``qd_m`` of the log ``log`` (a scenario's text)."""
+    return f"""\
+[plant]
+inertia = 1.0
+[reference]
+kind = "log"
+file = "{log}"
+time = "t_s"
+column = "qd_m"
+[controller]
+kind = "cascade"
+kp = 10.0
+kv = 5.0
+[time]
+duration = {duration}
+step = 0.001
+{extra}"""
+
+
 def _fsnn(*args: str, cwd=None) -> subprocess.CompletedProcess:
     env = dict(os.environ, PYTHONPATH=ROOT)
     return subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", *args], capture_output=True,
@@ -88,24 +108,7 @@ def test_an_output_never_overwrites_a_file_the_scenario_reads(tmp_path, how):
         os.symlink(log, out / "rp.csv")
     before = log.read_bytes()
     toml = tmp_path / "rp.toml"
-    toml.write_text(f"""\
-[plant]
-inertia = 1.0
-[reference]
-kind = "log"
-file = "{log}"
-time = "t_s"
-column = "qd_m"
-[controller]
-kind = "cascade"
-kp = 10.0
-kv = 5.0
-[time]
-duration = 1.0
-step = 0.001
-[replay]
-position = "qd_m"
-""")
+    toml.write_text(_log_cascade(log, 1.0, '[replay]\nposition = "qd_m"\n'))
     r = _fsnn("simulate", str(toml), "--out", str(out))
     assert r.returncode == 2, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and "reference.file" in r.stderr
@@ -178,22 +181,7 @@ def test_a_fifo_as_a_scenario_log_is_read_with_the_silence_limit(tmp_path):
     fifo = tmp_path / "ref.fifo"
     os.mkfifo(fifo)
     toml = tmp_path / "f.toml"
-    toml.write_text(f"""\
-[plant]
-inertia = 1.0
-[reference]
-kind = "log"
-file = "{fifo}"
-time = "t_s"
-column = "qd_m"
-[controller]
-kind = "cascade"
-kp = 10.0
-kv = 5.0
-[time]
-duration = 0.5
-step = 0.001
-""")
+    toml.write_text(_log_cascade(fifo, 0.5))
     env = dict(os.environ, PYTHONPATH=ROOT, FSNN_STREAM_TIMEOUT="1")
     # nobody writes: refused after the silence limit, one line
     r = subprocess.run([sys.executable, "-m", "fsnn_toolbox.cli", "simulate", str(toml)], capture_output=True,
